@@ -138,7 +138,7 @@ def test_bad_specular_keep_is_a_clear_error():
         bake.bake_environment(_env(), dataclasses.replace(SMALL, specular_keep=(9,)))
 
 
-def test_node_arrays_match_the_node_images_and_stand_in_for_a_missing_q():
+def test_node_arrays_match_the_node_images_and_store_no_q_without_diffuse():
     from addon.core import node_images
 
     env = _env()
@@ -146,6 +146,8 @@ def test_node_arrays_match_the_node_images_and_stand_in_for_a_missing_q():
     arrays, layout, baked = sn.node_arrays(full)
     ref, ref_layout = node_images.env_images(full)
     assert arrays.keys() == ref.keys() and layout["diffuse_baked"]
+    assert layout["terms"] == ["single", "multiple", "diffuse"]
+    assert layout["diffuse"] == ref_layout["diffuse"]
     for k in ref:
         np.testing.assert_array_equal(arrays[k], ref[k])
     metal = bake.bake_environment(
@@ -153,11 +155,17 @@ def test_node_arrays_match_the_node_images_and_stand_in_for_a_missing_q():
     )
     arrays, layout, baked = sn.node_arrays(metal)
     assert not layout["diffuse_baked"] and not [b for b in baked if b.startswith("Q")]
-    assert layout["diffuse"]["n_rough"] == layout["diffuse"]["n_r"] == 1
-    q = arrays["env:Q"]
-    # One zero tile the size of an M level per colour channel (the Q atlas stacks the three
-    # channels' reflectivity slices side by side: node_images.q_atlas).
-    h, w = metal.multiple[0].shape[:2]
-    assert (layout["diffuse"]["height"], layout["diffuse"]["width"]) == (h, w)
-    assert q.shape[:2] == (h, 3 * w) and np.all(q[..., :3] == 0.0)
+    # No diffuse term: no env:Q image at all, and the layout says the term is absent.
+    assert "env:Q" not in arrays and layout["diffuse"] is None
+    assert layout["terms"] == ["single", "multiple"]
     assert layout["specular_rough"] == [0.5]
+    # The earlier layout (the bench's "before"): a zero Q tile the size of one M level per
+    # colour channel (node_images.q_atlas stacks the channels side by side).
+    old, old_layout, _ = sn.node_arrays(metal, q_stand_in=True)
+    h, w = metal.multiple[0].shape[:2]
+    assert (old_layout["diffuse"]["height"], old_layout["diffuse"]["width"]) == (h, w)
+    assert old["env:Q"].shape[:2] == (h, 3 * w) and np.all(old["env:Q"][..., :3] == 0.0)
+    assert old_layout["terms"] == ["single", "multiple", "diffuse"]
+    assert not old_layout["diffuse_baked"]
+    for k in arrays:
+        np.testing.assert_array_equal(arrays[k], old[k])

@@ -203,9 +203,10 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
     ]
     assert out["layout"]["specular_rough"] == [0.375, 0.5]
     assert out["layout"]["diffuse_baked"] is False
-    assert out["layout"]["diffuse"]["n_rough"] == out["layout"]["diffuse"]["n_r"] == 1
-    q = _pixels(bpy.data.images[out["images"]["env:Q"]]).reshape(-1, 4)
-    assert np.all(q[:, :3] == 0.0)  # stand-in: every material's diffuse weight is 0
+    # no diffuse term: no env:Q image, and the layout says so (issue 5: the node group is
+    # then built without its Q branch, tests/test_world_pruned_group.py)
+    assert out["layout"]["diffuse"] is None and out["layout"]["terms"] == ["single", "multiple"]
+    assert "env:Q" not in out["images"]
     assert "env:M" in out["images"] and len(out["images"]) >= 3
     for key, name in out["images"].items():
         im = bpy.data.images[name]

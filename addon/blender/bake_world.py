@@ -12,11 +12,18 @@
      and leaves the previous bake as it was.
 
 Image keys (the tag's "role") and the layout are those of addon.core.node_images for the
-pruned bake (env:spec_atlas + env:spec_dir, env:M, env:Q); a plan without the diffuse term gets
-a zero one-tile Q stand-in. The layout JSON stored on the world (``layout_json``) is what the
-node group builder takes; ``connect_node_group`` (world_nodes.py) builds or re-points the
-`Imageworks IBL` group and keeps every material's input values and links when the layout (so
-the group) changes.
+pruned bake (env:spec_atlas + env:spec_dir, env:M, env:Q); a plan without the diffuse term
+stores no env:Q (layout "diffuse": None, "terms": ["single", "multiple"]). The layout JSON
+stored on the world (``layout_json``) is what the node group builder takes;
+``connect_node_group`` (world_nodes.py) builds or re-points the `Imageworks IBL` group with only
+the layout's terms (no Q branch without Q) and keeps every material's input values and links
+when the layout (so the group) changes.
+
+Materials changed after the bake (issue 5): ``bake_coverage(scene)`` compares the stored plan
+with the scene's materials now (scene_needs.uncovered); the world panel shows its messages
+(e.g. "the bake has no diffuse term, but ... has diffuse albedo: rebake the world") and the
+material panel those for its material. Such a material renders without the missing term (no
+lookup into an image that is not there) until the world is baked again.
 
 Settings and status live in ``bpy.types.World.imageworks_ibl`` (IMAGEWORKS_IBL_WorldSettings).
 A world from a linked library is read-only: it is baked with the default storage (pack) and
@@ -39,7 +46,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from ..core import exr, scene_needs
 from ..core.env import bake as env_bake
 from ..core.env.hdri import HdriError
-from . import datablocks, world_nodes
+from . import datablocks, specs, world_nodes
 from . import world as world_mod
 
 PROP_NAME = "imageworks_ibl"
@@ -111,14 +118,7 @@ def scene_materials(scene):
             if mat is None or mat.name_full in seen:
                 continue
             seen.add(mat.name_full)
-            animated = _animated_paths(mat.node_tree) if mat.node_tree else set()
-            for node in imageworks_nodes(mat):
-                kw = {}
-                for attr, sock in SOCKETS.items():
-                    v = _socket_param(node, sock, animated)
-                    if v != "default":
-                        kw[attr] = v
-                mats.append(scene_needs.MaterialParams(name=f"{mat.name}/{node.name}", **kw))
+            mats.extend(material_params(mat))
     return mats
 
 
@@ -308,6 +308,7 @@ def apply(job):
     if settings is not None:
         settings.status = (
             f"OK: {len(images)} images, {nbytes / 2**20:.2f} MiB, {summary['bake_seconds']:.2f} s"
+            + ("" if plan.needs_diffuse else "; no diffuse term (no material needs it)")
         )
         settings.checksum = checksum
         settings.layout_json = json.dumps(layout, sort_keys=True)
@@ -325,6 +326,50 @@ def _layout_of(world, env):
         if text:
             return json.loads(text)
     return None
+
+
+def baked_plan(world):
+    """The BakePlan of the world's current bake, or None (no bake, or a linked world: then the
+    images' layout tells whether Q was baked, and a plan without Q stands for it)."""
+    settings = _settings(world)
+    if settings is not None and settings.plan_json:
+        return scene_needs.BakePlan.from_json(json.loads(settings.plan_json))
+    env = baked_images(world)
+    layout = _layout_of(world, env) if env else None
+    if layout is None:
+        return None
+    if "diffuse" in specs.layout_terms(layout):
+        return None  # unknown grid: nothing to compare
+    full = scene_needs.plan_bake([])
+    return dataclasses.replace(full, diffuse_rough_keep=(), diffuse_r_keep=())
+
+
+def bake_coverage(scene, world=None, materials=None):
+    """Messages saying what the scene's materials need that the world's bake lacks (empty:
+    the bake covers them, or there is no bake yet). materials: MaterialParams to check instead
+    of the whole scene's (the material panel passes one material's)."""
+    world = scene.world if world is None else world
+    if world is None:
+        return []
+    plan = baked_plan(world)
+    if plan is None:
+        return []
+    mats = scene_materials(scene) if materials is None else materials
+    return scene_needs.uncovered(plan, mats)
+
+
+def material_params(material):
+    """MaterialParams of the material's Imageworks group nodes (as scene_materials reads)."""
+    animated = _animated_paths(material.node_tree) if material.node_tree else set()
+    out = []
+    for node in imageworks_nodes(material):
+        kw = {}
+        for attr, sock in SOCKETS.items():
+            v = _socket_param(node, sock, animated)
+            if v != "default":
+                kw[attr] = v
+        out.append(scene_needs.MaterialParams(name=f"{material.name}/{node.name}", **kw))
+    return out
 
 
 def connect_node_group(world):
@@ -546,6 +591,10 @@ class IMAGEWORKS_IBL_PT_world(bpy.types.Panel):
         if settings is not None and settings.status:
             icon = "ERROR" if settings.status.startswith("FAILED") else "CHECKMARK"
             layout.label(text=settings.status[:200], icon=icon)
+        scene = getattr(context, "scene", None)
+        if scene is not None and scene.world == world:
+            for msg in bake_coverage(scene, world):
+                layout.label(text=msg[:200], icon="ERROR")
 
 
 classes = (IMAGEWORKS_IBL_WorldSettings, IMAGEWORKS_IBL_OT_bake_world, IMAGEWORKS_IBL_PT_world)

@@ -52,6 +52,16 @@ class IMAGEWORKS_IBL_PT_material(bpy.types.Panel):
 
         if not properties.imageworks_group_nodes(mat):
             layout.label(text="No Imageworks node group: values are stored only", icon="INFO")
+            return
+        # Issue 5: the world's bake may leave out what this material now needs (e.g. no diffuse
+        # term after an all-metal bake): say so instead of rendering it silently without.
+        from . import bake_world
+
+        scene = getattr(context, "scene", None)
+        if scene is not None:
+            params = bake_world.material_params(mat)
+            for msg in bake_world.bake_coverage(scene, materials=params):
+                layout.label(text=msg[:200], icon="ERROR")
 
 
 classes = (IMAGEWORKS_IBL_PT_material,)

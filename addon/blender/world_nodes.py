@@ -5,6 +5,9 @@ addon/blender/nodes.py (get-or-create by name, version stamp) with the bake's im
 shipped tables (``table_images``: tagged, packed "IWIBL lut ..." images, owner TABLES_OWNER,
 reused while their data is unchanged).
 
+Issue 5: the group leaves out the branches the bake has no images for (specs.imageworks_graph:
+an all-metal bake has no Q, so the group has no diffuse branch).
+
 Data safety (issue 6): nodes.build clears and refills a stale group in place, recreating its
 interface, which resets the input values of every material's Group node and drops their links
 (measured: Roughness 0.77 -> 0.0, the Shader link gone). ``connect`` snapshots those instances
@@ -127,6 +130,10 @@ def connect(layout, env_images):
     """Build or re-point the `Imageworks IBL` node group for one bake; returns the group.
 
     layout: the bake's layout (scene_needs.node_arrays); env_images: {key: image} of the bake.
+    The group holds only the terms the layout has images for (specs.imageworks_graph): a bake
+    without the diffuse term gives a group without the Q branch (no env:Q image node); its
+    interface is the same, so a rebuild with another set of terms keeps every instance's
+    values and links like any other rebuild.
     If the layout matches the group's stamp, only its images are re-pointed. If it changed
     (another plan), the builder rebuilds the group in place, which recreates its interface:
     the input values and links of every Group node using it are saved first and put back by
@@ -138,7 +145,7 @@ def connect(layout, env_images):
     layout = dict(layout)
     luts, shapes = table_images()
     layout["lut"] = shapes
-    graph = specs.package().imageworks_ibl.build(layout)
+    graph = specs.imageworks_graph(layout)
     for name in graph.all_groups():
         ng = bpy.data.node_groups.get(name)
         if ng is not None and (ng.library is not None or ng.get(nodes.STAMP_KEY) is None):

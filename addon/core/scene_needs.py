@@ -14,11 +14,16 @@ Rules (each term of the node group, node_groups/imageworks_ibl.py):
     no levels below the smallest roughness used, none above the largest.
   * diffuse term Q (weight rho (1 - g) (1 - D0), Square Enix 2020): needed only if some
     material has a colour channel with rho > 0 and g < 1 (unknown counts as needed). Without
-    such a material the plan has no diffuse rows (an all-metal scene bakes no Q).
+    such a material the plan has no diffuse rows (an all-metal scene bakes no Q, stores no
+    env:Q image, and the node group is built without its Q branch: ``node_arrays``).
   * Q grid: roughness rows bracket the roughness range of the diffuse materials, reflectivity
     columns bracket the reflectivity range of their diffuse channels (same bracketing rule);
     subsets of a uniform axis stay uniform, so the node group addresses them the same way.
   * no Imageworks material at all: the full default bake (the scene may get materials later).
+
+A material changed after the bake (a diffuse albedo on a scene baked all-metal, a roughness
+outside the baked levels) is not covered by that bake: ``uncovered(plan, materials)`` says
+what is missing, and the world and material panels show it as "rebake the world".
 
 Pure Python/numpy, no bpy (the Blender side is addon/blender/bake_world.py).
 """
@@ -143,6 +148,19 @@ class BakePlan:
             "reasons": list(self.reasons),
         }
 
+    @classmethod
+    def from_json(cls, data):
+        """The plan stored by the world bake (to_json), e.g. world.imageworks_ibl.plan_json."""
+        return cls(
+            specular_keep=tuple(int(i) for i in data["specular_keep"]),
+            multiple_keep=tuple(int(i) for i in data["multiple_keep"]),
+            diffuse_rough_keep=tuple(int(i) for i in data["diffuse_rough_keep"]),
+            diffuse_r_keep=tuple(int(i) for i in data["diffuse_r_keep"]),
+            rough_range=tuple(float(x) for x in data.get("rough_range", (0.0, 1.0))),
+            materials=tuple(data.get("materials", ())),
+            reasons=tuple(data.get("reasons", ())),
+        )
+
     def summary(self, base=DEFAULT):
         """One line: what is baked."""
         cfg = self.config(base)
@@ -229,30 +247,101 @@ def plan_bake(materials, base=DEFAULT):
     )
 
 
-def node_arrays(result):
+def _names(mats):
+    names = [m.name for m in mats]
+    return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def uncovered(baked, materials, base=DEFAULT):
+    """What the current materials need that the bake `baked` (a BakePlan) lacks: a list of
+    messages, empty when the bake covers them (then the node group's lookups are the full
+    bake's). Used by the world and material panels when an artist changes a material after
+    the bake: e.g. a diffuse albedo on a scene baked all-metal (no Q) renders without its
+    diffuse term until the world is baked again.
+
+    No Imageworks material: nothing is needed (an empty list).
+    """
+    mats = [normalise(m) for m in materials]
+    if not mats:
+        return []
+    need = plan_bake(mats, base)
+    out = []
+    spec_nodes = prefilter.level_roughness(base.specular_levels)
+    lo, hi = need.rough_range
+    who = [m for m in mats if not _inside(m, baked, base)]
+    if who:
+        have = _span([spec_nodes[i] for i in baked.specular_keep])
+        out.append(
+            f"roughness {lo:.3g}..{hi:.3g} used ({_names(who)}), the bake covers {have}: "
+            "rebake the world"
+        )
+    diff = [m for m in mats if diffuse_channels(m)]
+    if diff and not baked.needs_diffuse:
+        out.append(
+            f"the bake has no diffuse term, but {_names(diff)} has diffuse albedo (renders "
+            "without it): rebake the world"
+        )
+    elif diff and not (
+        set(need.diffuse_rough_keep) <= set(baked.diffuse_rough_keep)
+        and set(need.diffuse_r_keep) <= set(baked.diffuse_r_keep)
+    ):
+        out.append(
+            f"the bake's diffuse grid does not cover {_names(diff)} (roughness or "
+            "reflectivity): rebake the world"
+        )
+    return out
+
+
+def _inside(m, baked, base):
+    """Whether material m's roughness lies between kept specular and M levels of `baked`."""
+    lo, hi = _range([m.roughness])
+    spec = bracket(prefilter.level_roughness(base.specular_levels), lo, hi)
+    mult = bracket(base.multiple_rough, lo, hi)
+    return set(spec) <= set(baked.specular_keep) and set(mult) <= set(baked.multiple_keep)
+
+
+def _with_q_stand_in(result):
+    """`result` with a one-tile zero Q the size of one M level (what older bakes stored)."""
+    h, w = np.asarray(result.multiple[0]).shape[:2]
+    zero = np.zeros((h, w, 3), np.float32)
+    return dataclasses.replace(result, diffuse=[[zero]], diffuse_rough=[0.0], diffuse_r=[0.0])
+
+
+def has_diffuse(result):
+    """Whether an EnvBake holds the diffuse term Q."""
+    return bool(result.diffuse and result.diffuse[0])
+
+
+def node_arrays(result, q_stand_in=False):
     """The node group's environment images for a (possibly pruned) EnvBake.
 
     Returns ({key: (H, W, 4) float32, row 0 = bottom}, layout, baked) from
     ``addon.core.node_images.env_images`` (its default specular sampling), so keys and layout
-    are exactly what the node group's builder takes. A bake without the diffuse term gets a
-    one-tile zero Q stand-in the size of one M level (the node group always has a Q branch;
-    every material of the scene weights it by rho (1 - g) = 0); layout["diffuse_baked"] says
-    which. `baked` names the computed terms.
+    are exactly what the node group's builder takes. `baked` names the computed terms;
+    layout["terms"] lists the node group's terms the images provide.
+
+    A bake without the diffuse term (no material of the scene has rho (1 - g) > 0) stores no
+    env:Q: layout["diffuse"] is None, layout["diffuse_baked"] False, layout["terms"]
+    ["single", "multiple"], and the node group is built without its Q branch
+    (addon/blender/specs.imageworks_graph). q_stand_in=True gives the layout of earlier
+    versions instead: a one-tile zero Q the size of one M level, for the full group (the
+    bench's "before").
     """
     from . import node_images
 
     baked = [f"specular rough {r:g}" for r in result.specular_rough]
     baked += [f"M rough {r:g}" for r in result.multiple_rough]
-    has_q = bool(result.diffuse and result.diffuse[0])
-    for_nodes = result
+    has_q = has_diffuse(result)
     if has_q:
         baked += [f"Q rough {a:g} r {b:g}" for a in result.diffuse_rough for b in result.diffuse_r]
+        arrays, layout = node_images.env_images(result)
     else:
-        h, w = np.asarray(result.multiple[0]).shape[:2]
-        zero = np.zeros((h, w, 3), np.float32)
-        for_nodes = dataclasses.replace(
-            result, diffuse=[[zero]], diffuse_rough=[0.0], diffuse_r=[0.0]
-        )
-    arrays, layout = node_images.env_images(for_nodes)
+        # env_images always lays out a Q grid: give it the stand-in, then drop it.
+        arrays, layout = node_images.env_images(_with_q_stand_in(result))
+        if not q_stand_in:
+            del arrays["env:Q"]
+            layout["diffuse"] = None
     layout["diffuse_baked"] = has_q
+    with_q = has_q or q_stand_in
+    layout["terms"] = ["single", "multiple", "diffuse"] if with_q else ["single", "multiple"]
     return arrays, layout, baked
