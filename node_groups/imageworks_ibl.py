@@ -37,11 +37,16 @@ LUT_SHAPES = {
 }
 
 
+#: Roughness of the bake's default specular levels (addon/core/env/prefilter.DEFAULT_ROUGH;
+#: tests/test_node_groups.py checks they agree).
+SPECULAR_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+
 def default_layout():
-    """A layout with the environment-bake defaults (9 specular levels, 8 M levels, 4 x 4 Q)."""
+    """A layout with the environment-bake defaults (14 specular levels, 8 M levels, 4 x 4 Q)."""
     return {
         "lut": dict(LUT_SHAPES),
-        "specular_rough": [i / 8 for i in range(9)],
+        "specular_rough": list(SPECULAR_ROUGH),
         "specular_sampling": "atlas",
         "specular_atlas": {"width": 1024, "height": 1024},
         "multiple": {"width": 64, "height": 32, "levels": 8, "rough0": 0.0, "rough_step": 1 / 7},

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 from addon.core import exr
-from addon.core.env import bake, bright, convolve, equirect, kernels
+from addon.core.env import prefilter, bake, bright, convolve, equirect, kernels
 
 #: float32 FFT path vs float64 dense sum, relative to the mean (see test_env_convolve).
 FFT_TOL = 2e-5
 #: A small bake whose convolutions all read the full 32x64 source (source_factor 2, out 16).
 SMALL = bake.EnvConfig(
     specular_levels=5,
+    specular_tail=0.0,
     specular_heights=(16, 16, 16, 16),
     multiple_rough=(0.25, 1.0),
     multiple_height=16,
@@ -49,8 +50,9 @@ def test_every_term_matches_dense_sum():
 
 def test_default_layout_shapes():
     b = bake.bake_environment(_env(h=64))
-    assert len(b.specular) == 9 and b.specular_rough[-1] == 1.0
-    assert [im.shape[0] for im in b.specular] == [64, 64, 64, 64, 32, 32, 32, 32, 32]
+    assert b.specular_rough == list(prefilter.DEFAULT_ROUGH) and len(b.specular) == 14
+    # level heights: the default HEIGHTS capped at the 64-row working height
+    assert [im.shape[0] for im in b.specular] == [64] * 8 + [32] * 6
     assert len(b.multiple) == 8 and b.multiple[0].shape == (32, 64, 3)
     assert len(b.diffuse) == 4 and all(len(row) == 4 for row in b.diffuse)
 

@@ -53,7 +53,10 @@ def probe_scene():
     from addon.core.env import bake as env_bake
 
     cfg = env_bake.EnvConfig(
-        specular_heights=(16, 16, 8, 8, 8, 8, 8, 8), multiple_height=8, diffuse_height=8
+        specular_levels=9,
+        specular_heights=(16, 16, 8, 8, 8, 8, 8, 8),
+        multiple_height=8,
+        diffuse_height=8,
     )
     env = sunny_env()
     with warnings.catch_warnings():

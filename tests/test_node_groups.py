@@ -326,3 +326,23 @@ def test_interpreter_rejects_unknown_things():
 def test_package_lists_every_group_module():
     for mod in ("bilerp", "channel", "equirect_taps", "imageworks_ibl", "lut_taps"):
         assert hasattr(node_groups, mod)
+
+
+def test_default_levels_match_the_bake():
+    from addon.core.env import prefilter
+
+    assert list(imageworks_ibl.SPECULAR_ROUGH) == list(prefilter.DEFAULT_ROUGH)
+    assert imageworks_ibl.default_layout()["specular_rough"] == list(prefilter.DEFAULT_ROUGH)
+
+
+def test_specular_atlas_is_shelf_packed():
+    """Tiles side by side on shelves: no overlap, and far fewer rows than a plain stack."""
+    levels = [np.full((h, 2 * h, 3), float(i), np.float32) for i, h in enumerate((8, 8, 4, 2, 2))]
+    atlas, directory = node_images.specular_atlas(levels)
+    assert atlas.shape[:2] == (8 + 8 + 4, 16)
+    covered = np.zeros(atlas.shape[:2], int)
+    for lev, img in enumerate(levels):
+        x0, y0, w, h = directory[0, lev].astype(int)
+        covered[y0 : y0 + h, x0 : x0 + w] += 1
+        np.testing.assert_array_equal(atlas[y0 : y0 + h, x0 : x0 + w, :3], img[::-1])
+    assert covered.max() == 1

@@ -15,7 +15,10 @@ from addon.core.env import bake as env_bake
 from addon.core.quadrature import seeded_rng
 
 SMALL = env_bake.EnvConfig(
-    specular_heights=(16, 8, 8, 8, 8, 8, 8, 8), multiple_height=8, diffuse_height=8
+    specular_levels=9,
+    specular_heights=(16, 8, 8, 8, 8, 8, 8, 8),
+    multiple_height=8,
+    diffuse_height=8,
 )
 
 

@@ -17,6 +17,7 @@ PLASTIC = dict(albedo=(0.8, 0.2, 0.2), reflectivity=(0.04,) * 3, edgetint=(0.0,)
 SMALL = dataclasses.replace(
     bake.EnvConfig(),
     max_width=64,
+    specular_levels=9,
     specular_heights=(16, 16, 8, 8, 8, 8, 8, 8),
     multiple_height=8,
     diffuse_height=8,
@@ -32,7 +33,7 @@ def _env():
 
 def test_no_material_is_a_full_bake():
     plan = sn.plan_bake([])
-    assert plan.specular_keep == tuple(range(9))
+    assert plan.specular_keep == tuple(range(prefilter.LEVELS))
     assert plan.multiple_keep == tuple(range(8))
     assert plan.needs_diffuse
     assert plan.config(sn.DEFAULT) == sn.DEFAULT  # exactly the default config
@@ -59,20 +60,22 @@ def test_edgetint_one_removes_diffuse_per_channel():
 
 def test_roughness_bracketing_keeps_the_neighbour_levels():
     plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)])
-    assert plan.specular_keep == (3, 4)  # 0.375 <= 0.4 <= 0.5
+    plan = sn.plan_bake([M("a", roughness=0.45, **PLASTIC)])
+    assert plan.specular_keep == (7, 8)  # levels 0.4 <= 0.45 <= 0.5
+    plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)])
     assert [sn.DEFAULT.multiple_rough[i] for i in plan.multiple_keep] == [0.375, 0.5]
     assert plan.diffuse_rough_keep == (1, 2)  # 1/3 <= 0.4 <= 2/3
     assert plan.diffuse_r_keep == (0, 1)  # r = 0.04
     exact = sn.plan_bake([M("b", roughness=0.5, **PLASTIC)])
-    assert exact.specular_keep == (4,)  # on a node: no neighbour needed
-    low = sn.plan_bake([M("c", roughness=0.05, **GOLD)])
-    assert low.specular_keep == (0, 1)
+    assert exact.specular_keep == (8,)  # on a node: no neighbour needed
+    low = sn.plan_bake([M("c", roughness=0.03, **GOLD)])
+    assert low.specular_keep == (0, 1)  # levels 0 and 0.05
     assert low.multiple_keep == (0,)  # below the first M node the shader clamps to level 0
 
 
 def test_every_used_roughness_lies_inside_the_kept_levels():
     rng = np.random.default_rng(3)
-    nodes = prefilter.level_roughness(9)
+    nodes = prefilter.level_roughness(prefilter.LEVELS)
     for _ in range(200):
         r = sorted(rng.random(rng.integers(1, 4)))
         plan = sn.plan_bake([M(f"m{i}", roughness=x, **GOLD) for i, x in enumerate(r)])
@@ -88,7 +91,7 @@ def test_every_used_roughness_lies_inside_the_kept_levels():
 
 def test_unknown_inputs_count_as_their_whole_range():
     plan = sn.plan_bake([M("driven", roughness=None, **GOLD)])
-    assert plan.specular_keep == tuple(range(9))
+    assert plan.specular_keep == tuple(range(prefilter.LEVELS))
     linked = sn.plan_bake([M("linked", albedo=None, reflectivity=(1,) * 3, edgetint=(1,) * 3)])
     assert linked.needs_diffuse  # unknown albedo: assume it may be non-zero
     unk_r = sn.plan_bake([M("r?", albedo=(0.5,) * 3, reflectivity=None, edgetint=(0,) * 3)])
@@ -100,7 +103,7 @@ def test_out_of_range_and_nan_inputs_are_clamped_or_unknown():
     assert plan.specular_keep == (0,)
     assert plan.diffuse_r_keep == (3,)  # r clamped to 1
     nan = sn.plan_bake([M("nan", roughness=math.nan, **GOLD)])
-    assert nan.specular_keep == tuple(range(9))
+    assert nan.specular_keep == tuple(range(prefilter.LEVELS))
     with pytest.raises(ValueError, match="3 components"):
         sn.plan_bake([M("bad", albedo=(1, 2))])
 

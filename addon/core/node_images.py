@@ -90,21 +90,31 @@ def q_atlas(rows):
 
 
 def specular_atlas(levels):
-    """Levels stacked bottom-up at x = 0 in one image, and the directory of their tiles.
+    """The levels shelf-packed into one image, and the directory of their tiles.
 
-    Returns (atlas (sum H_l, max W_l, 4), directory (1, L, 4) with texel l = (x0, y0, W_l, H_l)
-    in texels), both in Blender orientation. Unused atlas texels are 0.
+    Tiles are placed by decreasing height, left to right on shelves as wide as the widest tile,
+    shelves stacked bottom-up (Blender orientation); each tile keeps its own texels, so the
+    lookup (equirect_taps, tile offsets from the directory) is unchanged. Returns (atlas
+    (H, W, 4), directory (1, L, 4) with texel l = (x0, y0, W_l, H_l) in texels). Unused
+    atlas texels are 0.
     """
     tiles = [_rgba(np.asarray(img)[::-1]) for img in levels]
     width = max(t.shape[1] for t in tiles)
-    height = sum(t.shape[0] for t in tiles)
+    order = sorted(range(len(tiles)), key=lambda i: (-tiles[i].shape[0], i))
+    places, shelf_y, shelf_h, x = {}, 0, 0, 0
+    for i in order:
+        h, w = tiles[i].shape[:2]
+        if x + w > width:
+            shelf_y, shelf_h, x = shelf_y + shelf_h, 0, 0
+        places[i] = (x, shelf_y)
+        x, shelf_h = x + w, max(shelf_h, h)
+    height = shelf_y + shelf_h
     atlas = np.zeros((height, width, 4), np.float32)
     directory = np.zeros((1, len(tiles), 4), np.float32)
-    y0 = 0
     for lev, t in enumerate(tiles):
-        atlas[y0 : y0 + t.shape[0], : t.shape[1]] = t
-        directory[0, lev] = (0.0, y0, t.shape[1], t.shape[0])
-        y0 += t.shape[0]
+        x0, y0 = places[lev]
+        atlas[y0 : y0 + t.shape[0], x0 : x0 + t.shape[1]] = t
+        directory[0, lev] = (x0, y0, t.shape[1], t.shape[0])
     return atlas, directory
 
 

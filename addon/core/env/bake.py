@@ -46,6 +46,8 @@ class EnvConfig:
     specular_levels: int = prefilter.LEVELS
     specular_heights: tuple = prefilter.HEIGHTS
     source_factor: int = prefilter.SOURCE_FACTOR
+    #: Kernel weight a sharp specular level may leave out (kernels.ggx_support; 0 = exact).
+    specular_tail: float = kernels.GGX_TAIL
     multiple_rough: tuple = tuple((i + 1) / 8 for i in range(8))
     multiple_height: int = 32
     #: The M kernel at low roughness is a thin band near the horizon: levels with rough at or
@@ -207,7 +209,9 @@ def bake_terms(image, config=EnvConfig(), progress=None):
                 f"got {cfg.specular_keep}"
             )
         levels = [levels[i] for i in keep]
-    specular = prefilter.prefilter(pyr, levels, progress, bright=lights, level0=image)
+    specular = prefilter.prefilter(
+        pyr, levels, progress, bright=lights, level0=image, tail=cfg.specular_tail
+    )
 
     def zonal(kernel_list, out_h, factor):
         out_h = min(int(out_h), work_h)

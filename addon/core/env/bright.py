@@ -75,6 +75,10 @@ def split(image, tau=TAU, max_count=MAX_COUNT):
     return residual, Bright(dirs, power)
 
 
+#: Kernel samples per chunk of point_sums (float32): 4 MB, so the pass stays in cache.
+POINT_CHUNK = 1 << 20
+
+
 def point_sums(bright, out_h, out_w, kernels):
     """Unnormalised sum_b K(x(n, w_b)) power_b at every output texel, per kernel: a list of
     (out_h, out_w, C) float64. The angles are computed once for all kernels."""
@@ -82,24 +86,28 @@ def point_sums(bright, out_h, out_w, kernels):
     # relative slope is ~2 / alpha^2, so float32 rounding of n.w (6e-8) is too coarse (measured
     # 2.6e-4 of the mean in test_every_term_matches_dense_sum).
     n = equirect.directions(out_h, out_w).reshape(-1, 3)
-    t = n @ bright.directions.T
-    t *= -0.5
-    t += 0.5
-    x = np.clip(t, 0.0, 1.0, out=t).astype(np.float32)
     power = bright.power.astype(np.float32)  # float32 sums of <= MAX_COUNT terms: ~1e-7
-    return [
-        (k @ power).astype(np.float64).reshape(out_h, out_w, -1)
-        for k in kernel_mod.evaluate(kernels, x)
-    ]
+    outs = [np.empty((n.shape[0], power.shape[1]), np.float64) for _ in kernels]
+    step = max(1, POINT_CHUNK // max(1, bright.count))  # output texels per chunk (cache-sized)
+    for s in range(0, n.shape[0], step):
+        t = n[s : s + step] @ bright.directions.T
+        t *= -0.5
+        t += 0.5
+        x = np.clip(t, 0.0, 1.0, out=t).astype(np.float32)
+        for out, k in zip(outs, kernel_mod.evaluate(kernels, x), strict=True):
+            out[s : s + step] = k @ power
+    return [out.reshape(out_h, out_w, -1) for out in outs]
 
 
-def convolve_split_many(residual_src, bright, out_h, out_w, kernels):
+def convolve_split_many(residual_src, bright, out_h, out_w, kernels, x_max=0.5, point_kernels=None):
     """Residual by the FFT engine plus the point lights exactly, for each kernel: a list of
-    float32 (out_h, out_w, C) images."""
-    res = zonal_convolve_many(residual_src, out_h, out_w, kernels, return_norm=True)
+    float32 (out_h, out_w, C) images. x_max: the kernels' common support (zonal_convolve_many);
+    point_kernels: the kernels the lights see (default: the same), e.g. the uncut kernels when
+    `kernels` cut a sharp lobe's tail (prefilter.prefilter)."""
+    res = zonal_convolve_many(residual_src, out_h, out_w, kernels, x_max=x_max, return_norm=True)
     if bright.count == 0:
         return [img for img, _ in res]
-    pts = point_sums(bright, out_h, out_w, kernels)
+    pts = point_sums(bright, out_h, out_w, point_kernels or kernels)
     return [
         (img + p / norm[:, None, None]).astype(np.float32)
         for (img, norm), p in zip(res, pts, strict=True)

@@ -34,12 +34,41 @@ from .. import luts
 VANISHING = 1e-4
 
 
-def ggx(alpha):
-    """GGX prefilter kernel D(h) (n.l)+ up to the factor alpha^2 / pi; needs alpha > 0."""
+#: Kernel weight a sharp GGX prefilter level may leave out (ggx_support): the level is then the
+#: renormalised average over the lobe's core, off by at most this fraction of the contrast
+#: between the cut tail and the core (bright texels are exact point lights, bright.py).
+GGX_TAIL = 1e-3
+
+
+def ggx_support(alpha, tail=GGX_TAIL):
+    """x_max = sin^2(theta_max / 2) beyond which the GGX prefilter kernel carries at most
+    `tail` of its weight (dOmega = 4 pi dx); 0.5 (the whole hemisphere) when no cut is that
+    small. Closed form: with a = alpha^2, c = 1 - a, K(x) = (1 - 2x) / (c x + a)^2 and
+    int K dx = -(1 / c) / (c x + a) - (2 / c^2) (ln(c x + a) + a / (c x + a))."""
+    a = float(alpha) ** 2
+    if a >= 1.0 or tail <= 0.0:
+        return 0.5
+    c = 1.0 - a
+
+    def prim(x):
+        u = c * x + a
+        return -1.0 / (c * u) - 2.0 / c**2 * (np.log(u) + a / u)
+
+    x = np.concatenate([np.geomspace(1e-9, 0.5, 4000), [0.5]])
+    total = prim(0.5) - prim(0.0)
+    frac_beyond = (prim(0.5) - prim(x)) / total
+    ok = np.nonzero(frac_beyond <= tail)[0]
+    return float(min(0.5, x[ok[0]])) if ok.size else 0.5
+
+
+def ggx(alpha, x_max=0.5):
+    """GGX prefilter kernel D(h) (n.l)+ up to the factor alpha^2 / pi; needs alpha > 0.
+    x_max < 0.5 cuts the tail (the kernel is 0 beyond it; see ggx_support)."""
     a2 = np.float32(float(alpha) ** 2)
     if not a2 > 0.0:
         raise ValueError("the GGX prefilter kernel needs alpha > 0 (level 0 is the source)")
     one_minus = np.float32(1.0) - a2
+    cut = np.float32(x_max)
 
     def kernel(x):
         d = x * one_minus
@@ -49,8 +78,11 @@ def ggx(alpha):
         t += np.float32(1.0)
         np.maximum(t, np.float32(0.0), out=t)
         t /= d
+        if cut < 0.5:
+            t[x > cut] = 0.0
         return t
 
+    kernel.x_max = float(x_max)
     return kernel
 
 

@@ -9,15 +9,23 @@ the GGX distribution of half vectors pushed to light directions, weighted by n.l
 normalised by the sum of weights (Filament's and Eevee-legacy's importance-sampled form
 estimates the same ratio). alpha = rough^2 (THEORY conventions).
 
-Roughness-to-level mapping (default 9 levels): level l has rough_l = l / 8, alpha = rough^2;
-a shader picks the level pair around rough * 8 and blends linearly. Level 0 is the working
-source itself (rough 0, a mirror). Resolution shrinks with roughness: the default heights
-(working height capped at 1024, then 128, 64, 64, 32, 32, 32, 32, 32 rows; width = 2 x
-height) put the lobe's angular half width at half maximum, 2 alpha sqrt(sqrt(2) - 1) = 1.29
-alpha radians for small alpha, at 0.8 output texels at level 1, 1.6 at level 2 and 3.3 or
-more from level 3 on.
+Roughness-to-level mapping (default 14 levels, DEFAULT_ROUGH): rough 0, 0.05, ..., 0.3 in
+steps of 0.05, then 0.4, ..., 1.0 in steps of 0.1; alpha = rough^2. A shader picks the level
+pair around its roughness and blends linearly in rough. Level 0 is the working source itself
+(rough 0, a mirror). Why this spacing (docs/environment.md, "Level spacing"): blending two
+levels only approximates the lobe in between, and with the talk's uniform 9 levels (rough
+l / 8) the exact prefiltered radiance at rough 0.05 / 0.2 was missed by 27% / 24% relL2 on
+city.exr (bright sun) from the blend alone; spacing 0.05 below rough 0.3 brings every midpoint
+to <= 6% there and <= 2% on forest.exr (tests/test_env_levels.py pins the spacing).
+Resolution shrinks with roughness: level l's height is the smallest power of two with
+H >= LOBE_TEXELS / alpha (the lobe's half width at half maximum, 1.29 alpha radians, spans
+about 2 texels), clamped to [32, MAX_LEVEL_HEIGHT] and to the working height; the source is
+SOURCE_FACTOR times the output height. A level count other than the default gives uniform
+levels l / (n - 1) (the talk's 9 mips with n = 9).
 
-Each level is an exact texel sum (``convolve.zonal_convolve_many``) over an area-averaged
+Sharp levels leave out the kernel's far tail (kernels.ggx_support: at most GGX_TAIL = 0.1% of
+its weight; rough 0.05 keeps 9 degrees, rough 0.1 37 degrees, rough >= 0.15 everything), which
+makes the two 512-row levels 3-5x cheaper. Each level is an exact texel sum (``convolve.zonal_convolve_many``) over an area-averaged
 source level of twice the output height (the pyramid of ``hdri.pyramid``) plus the bright
 texels as exact point lights (``bright.py``), so the cost is about H_out * 2 H_out * 4 H_out
 kernel samples per level, whatever the input size. The error of using the coarser source
@@ -32,19 +40,37 @@ from . import kernels
 from .bright import convolve_split_many
 from .convolve import zonal_convolve_many
 
-#: Default number of prefiltered levels (the talk's 9 mips).
-LEVELS = 9
-#: Output heights of levels 1.. (level 0 is the working source), for the default 9 levels.
-HEIGHTS = (128, 64, 64, 32, 32, 32, 32, 32)
+#: Roughness of the default levels (see the module docstring).
+DEFAULT_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+#: Default number of prefiltered levels.
+LEVELS = len(DEFAULT_ROUGH)
+#: Level height rule: H >= LOBE_TEXELS / alpha, H in [32, MAX_LEVEL_HEIGHT].
+LOBE_TEXELS = 4.9
+MAX_LEVEL_HEIGHT = 512
 #: Source height / output height for each convolution.
 SOURCE_FACTOR = 2
 
 
+def level_height(rough):
+    """Output height of a level: the power of two H >= LOBE_TEXELS / alpha in [32, 512]."""
+    alpha = max(float(rough) ** 2, 1e-12)
+    h = 2 ** int(np.ceil(np.log2(max(LOBE_TEXELS / alpha, 1.0))))
+    return int(min(max(h, 32), MAX_LEVEL_HEIGHT))
+
+
+#: Output heights of levels 1.. for the default levels (level 0 is the working source): the
+#: level_height rule, with rough 0.3 and 0.4 one octave finer (measured 1.5% from the exact
+#: prefiltered radiance at 64 / 32 rows on city.exr; tests/test_env_levels.py checks the levels).
+HEIGHTS = (512, 512, 256, 128, 128, 128, 64, 32, 32, 32, 32, 32, 32)
+
+
 def level_roughness(n_levels=LEVELS):
-    """rough_l = l / (n_levels - 1), l = 0 .. n_levels - 1."""
+    """DEFAULT_ROUGH for the default count, else uniform rough_l = l / (n_levels - 1)."""
     n = int(n_levels)
     if n < 2:
         raise ValueError(f"need at least 2 prefiltered levels, got {n}")
+    if n == LEVELS:
+        return list(DEFAULT_ROUGH)
     return [i / (n - 1) for i in range(n)]
 
 
@@ -60,12 +86,14 @@ def plan(working_height, n_levels=LEVELS, heights=HEIGHTS, source_factor=SOURCE_
     return out
 
 
-def prefilter(pyr, levels, progress=None, bright=None, level0=None):
+def prefilter(pyr, levels, progress=None, bright=None, level0=None, tail=kernels.GGX_TAIL):
     """Prefiltered images for a plan; pyr maps height -> area-averaged working image.
 
     With bright (bright.Bright point lights split off the working image), pyr holds the
-    residual's pyramid and level0 the unsplit working image (bright.py). Returns a list of
-    (H_l, 2 H_l, 3) float32 equirect images.
+    residual's pyramid and level0 the unsplit working image (bright.py). tail: the kernel
+    weight a level may leave out of the residual's texel sum (kernels.ggx_support; 0 = none);
+    the point lights always get the whole kernel. Returns a list of (H_l, 2 H_l, 3) float32
+    equirect images.
     """
     images = [None] * len(levels)
     groups = {}  # levels of equal output and source size share one convolution pass
@@ -78,11 +106,17 @@ def prefilter(pyr, levels, progress=None, bright=None, level0=None):
         if progress:
             rs = ", ".join(f"{levels[i][0]:.3f}" for i in idx)
             progress(f"specular levels {idx}: rough {rs}, {2 * out_h}x{out_h}")
-        ks = [kernels.ggx(levels[i][0] ** 2) for i in idx]
+        alphas = [levels[i][0] ** 2 for i in idx]
+        cuts = [kernels.ggx_support(a, tail) if tail > 0 else 0.5 for a in alphas]
+        ks = [kernels.ggx(a, cut) for a, cut in zip(alphas, cuts, strict=True)]
+        x_max = max(cuts)
         if bright is None:
-            res = zonal_convolve_many(pyr[src_h], out_h, 2 * out_h, ks)
+            res = zonal_convolve_many(pyr[src_h], out_h, 2 * out_h, ks, x_max=x_max)
         else:
-            res = convolve_split_many(pyr[src_h], bright, out_h, 2 * out_h, ks)
+            full = [kernels.ggx(a) for a in alphas]
+            res = convolve_split_many(
+                pyr[src_h], bright, out_h, 2 * out_h, ks, x_max=x_max, point_kernels=full
+            )
         for i, img in zip(idx, res, strict=True):
             images[i] = img
     return images

@@ -1,0 +1,78 @@
+"""The default specular levels: their spacing, their resolution and the sharp levels' tail cut.
+
+Measured with the exact prefiltered radiance (probe_reference.prefiltered_at) at the probe's
+reflection directions on city.exr (a bright sun: the hardest bundled case for level blending).
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from addon.core import probe_reference as pr
+from addon.core.env import bake, hdri, kernels, prefilter
+from addon.core.env.equirect import sample_bilinear
+from tests.test_env_hdri import bundled
+
+
+def _rel(a, b):
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+@pytest.fixture(scope="module")
+def city():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env, _ = hdri.prepare(bundled("city.exr"))
+    normals, _, _, _ = pr.probe_pixels(24)
+    _, _, mu = pr.local_frames(normals)
+    return env, 2.0 * mu[:, None] * normals - pr.VIEW[None]
+
+
+def _blend_error(env, refl, nodes, x):
+    i = int(np.searchsorted(nodes, x)) - 1
+    a, b = nodes[i], nodes[i + 1]
+    w = (x - a) / (b - a)
+    blend = (1 - w) * pr.prefiltered_at(env, refl, a) + w * pr.prefiltered_at(env, refl, b)
+    return _rel(blend, pr.prefiltered_at(env, refl, x))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("x", [0.05, 0.2])
+def test_default_spacing_follows_the_lobe_where_uniform_levels_do_not(city, x):
+    """Blending the two nearest levels linearly in rough: the talk's 9 uniform levels miss the
+    exact prefiltered radiance by > 20% at these roughnesses (measured 43% / 24%), the default levels by < 7%."""
+    env, refl = city
+    assert _blend_error(env, refl, prefilter.level_roughness(9), x) > 0.20
+    assert _blend_error(env, refl, prefilter.DEFAULT_ROUGH, x) < 0.07
+
+
+def test_tail_cut_keeps_the_stated_weight():
+    for rough in (0.05, 0.1, 0.15, 0.3):
+        alpha = rough**2
+        x_max = kernels.ggx_support(alpha)
+        x = np.linspace(0.0, 0.5, 2_000_001, dtype=np.float32)
+        w = kernels.ggx(alpha)(x).astype(np.float64)
+        assert w[x > x_max].sum() / w.sum() <= kernels.GGX_TAIL * 1.01
+        cut = kernels.ggx(alpha, x_max)(x)
+        assert np.all(cut[x > x_max] == 0.0) and np.all(cut[x <= x_max] == w[x <= x_max])
+    assert kernels.ggx_support(1.0) == 0.5 and kernels.ggx_support(0.5) > 0.45  # wide: ~no cut
+
+
+@pytest.mark.slow
+def test_baked_levels_match_the_exact_prefiltered_radiance(city):
+    """Every default level, bilinearly sampled at the probe's R, within 2% of the exact
+    prefiltered radiance (level 0, the source itself, is the mirror: not compared)."""
+    env, refl = city
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = bake.bake_environment(env)
+        exact_tail = bake.bake_environment(
+            env, bake.EnvConfig(specular_tail=0.0, specular_keep=(1, 2))
+        )
+    for lev, rough in enumerate(b.specular_rough[1:], start=1):
+        got = sample_bilinear(b.specular[lev], refl)[..., :3]
+        assert _rel(got, pr.prefiltered_at(env, refl, rough)) < 0.02, rough
+    # the tail cut of the two sharpest levels moves them by < 0.1% (relative L2)
+    for i in (0, 1):
+        assert _rel(b.specular[1 + i], exact_tail.specular[i]) < 1e-3
