@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from addon.core import exr
-from addon.core.env import prefilter, bake, bright, convolve, equirect, kernels
+from addon.core.env import bake, bright, convolve, equirect, kernels, prefilter
 
 #: float32 FFT path vs float64 dense sum, relative to the mean (see test_env_convolve).
 FFT_TOL = 2e-5

@@ -41,7 +41,8 @@ def _blend_error(env, refl, nodes, x):
 @pytest.mark.parametrize("x", [0.05, 0.2])
 def test_default_spacing_follows_the_lobe_where_uniform_levels_do_not(city, x):
     """Blending the two nearest levels linearly in rough: the talk's 9 uniform levels miss the
-    exact prefiltered radiance by > 20% at these roughnesses (measured 43% / 24%), the default levels by < 7%."""
+    exact prefiltered radiance by > 20% at these roughnesses (measured 43% / 24%), the default
+    levels by < 7%."""
     env, refl = city
     assert _blend_error(env, refl, prefilter.level_roughness(9), x) > 0.20
     assert _blend_error(env, refl, prefilter.DEFAULT_ROUGH, x) < 0.07

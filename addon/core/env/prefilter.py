@@ -24,10 +24,11 @@ SOURCE_FACTOR times the output height. A level count other than the default give
 levels l / (n - 1) (the talk's 9 mips with n = 9).
 
 Sharp levels leave out the kernel's far tail (kernels.ggx_support: at most GGX_TAIL = 0.1% of
-its weight; rough 0.05 keeps 9 degrees, rough 0.1 37 degrees, rough >= 0.15 everything), which
-makes the two 512-row levels 3-5x cheaper. Each level is an exact texel sum (``convolve.zonal_convolve_many``) over an area-averaged
-source level of twice the output height (the pyramid of ``hdri.pyramid``) plus the bright
-texels as exact point lights (``bright.py``), so the cost is about H_out * 2 H_out * 4 H_out
+its weight; rough 0.05 keeps 8.8 degrees, 0.1 keeps 29, 0.15 keeps 47), which makes the two
+512-row levels about 3x cheaper; the bright texels always see the whole kernel. Each level is
+an exact texel sum (``convolve.zonal_convolve_many``) over an area-averaged source level of
+twice the output height (the pyramid of ``hdri.pyramid``) plus the bright texels as exact
+point lights (``bright.py``), so the cost is about H_out * 2 H_out * 4 H_out
 kernel samples per level, whatever the input size. The error of using the coarser source
 instead of every input texel is measured by ``python -m addon bench env``.
 """
