@@ -10,6 +10,7 @@ evaluation with the core's split-integral model). Nothing here imports bpy or ad
   bilerp           bilinear blend of four Closest taps
   lut_taps         tap coordinates in a node-centred table
   equirect_taps    tap coordinates in an equirect atlas tile, and the equirect UV
+  light            one extracted light through the exact single-scatter BRDF (rung 5)
 """
 
-from . import bilerp, channel, equirect_taps, imageworks_ibl, lut_taps  # noqa: F401
+from . import bilerp, channel, equirect_taps, imageworks_ibl, light, lut_taps  # noqa: F401

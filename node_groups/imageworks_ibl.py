@@ -18,7 +18,7 @@ THEORY 5.6 and 10. mu_o = n.v clamped to [0, 1]; R = 2 (n.v) n - v; every input 
 Outputs: Shader = Emission of L (strength 1, so Eevee's own lighting adds nothing), Color = L.
 """
 
-from . import channel, equirect_taps
+from . import channel, equirect_taps, light
 from ._spec import Graph
 
 NAME = "Imageworks IBL"
@@ -34,6 +34,9 @@ LUT_SHAPES = {
     "D0": (32, 1024),
     "D0_n_mu": 32,
     "D0_n_r": 32,
+    "mix_full": (11, 18),
+    "mix_residual": (11, 18),
+    "mix_n_mu": 9,
 }
 
 
@@ -177,13 +180,70 @@ TERMS = ("single", "multiple", "diffuse")
 #: Where the single-scatter lookup reads the prefiltered levels (issue 4's quality ladder):
 #: "reflection" = rung 1, the mirror direction R of the talk / Karis 2013; "dominant" = rung 2,
 #: Frostbite's dominant direction normalize(lerp(n, R, s (sqrt s + alpha))), s = 1 - alpha
-#: (Lagarde & de Rousiers 2014 listing 22; Eevee, Filament), faded in with roughness. Default by
-#: measured error: docs/beyond_split_sum.md (rough 0.7: median relL2 24.9% -> 11.5% over the
-#: bundled HDRIs; below rough ~0.45 the plain R is better, hence the gate).
-LOOKUPS = ("dominant", "reflection")
+#: (Lagarde & de Rousiers 2014 listing 22; Eevee, Filament), faded in with roughness; "fitted" =
+#: rung 4, two lookups on the n..R arc with widths and weights per (mu_o, rough) fitted offline
+#: against the exact lobe (addon/core/lookup_mix.py, table "lut:mix_full"); "lights" = rung 5,
+#: the bake's extracted lights shaded with the exact BRDF (.IW Light) plus the residual's levels
+#: read by its own fitted pair ("lut:mix_residual"; the layout must come from a bake with
+#: lights). Measured error and cost of each: docs/beyond_split_sum.md, docs/accuracy.md.
+LOOKUPS = ("dominant", "reflection", "fitted", "lights")
 #: The dominant direction's lean fades in over rough [GATE_LO, GATE_LO + GATE_SPAN].
 GATE_LO = 0.3
 GATE_SPAN = 0.25
+
+
+def _fitted_pair(g, table, mu, rough, n, refl_dir, lay):
+    """sum_k w_k P(normalize(lerp(n, R, t_k)); clamp(s_k rough)) with (t_k, s_k, w_k) read
+    bilinearly at (mu_o, rough) from the mixture table (lookup_mix.table_image)."""
+    shape = lay["lut"][table]
+    n_mu = lay["lut"]["mix_n_mu"]
+    taps = channel.table_taps(g, mu, rough, shape, count_x=n_mu, width=shape[1])
+    total = None
+    for k in range(2):
+        tk = dict(taps)
+        if k:
+            shift = float(n_mu) / float(shape[1])
+            tk.update(U0=g.math("ADD", taps["U0"], shift), U1=g.math("ADD", taps["U1"], shift))
+        col = channel.bilinear(g, f"lut:{table}", tk, f"mix {k}")[0]
+        t, s, w = g.separate_color(col)
+        d = g.vmath(
+            "NORMALIZE",
+            g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
+            label=f"lookup {k} direction",
+        )
+        r_k = g.math("MULTIPLY", s, rough, clamp=True)
+        term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay), scale=w)
+        total = term if total is None else g.vmath("ADD", total, term)
+    return total
+
+
+def _lights(g, n, v, nv, rough, r_c, g_c, count):
+    """Sum of the bake's lights ("env:lights": 2 texels per light) through .IW Light."""
+    sub = light.build()
+    alpha = g.math("MULTIPLY", rough, rough)
+    a = g.math("MAXIMUM", alpha, light.ALPHA_MIN)
+    lam_o = light.smith_lambda(g, nv, g.math("MULTIPLY", a, a))
+    ior, nk2 = light.ior_terms(g, g.separate_color(r_c), g.separate_color(g_c))
+    nv_c = g.math("MAXIMUM", nv, light.MU_MIN)
+    total = None
+    for j in range(count):
+        u0 = (2 * j + 0.5) / (2 * count)
+        u1 = (2 * j + 1.5) / (2 * count)
+        ldir, spread = g.image("env:lights", g.combine_xyz(u0, 0.5), label=f"light {j} dir")
+        power, _ = g.image("env:lights", g.combine_xyz(u1, 0.5), label=f"light {j} power")
+        out = g.group(
+            sub,
+            label=f"light {j}",
+            Normal=n,
+            View=v,
+            Alpha=alpha,
+            **{"Lambda O": lam_o, "NV": nv_c, "N": ior, "NK2": nk2},
+            Direction=ldir,
+            Spread=spread,
+            Power=power,
+        )["Color"]
+        total = out if total is None else g.vmath("ADD", total, out)
+    return total
 
 
 def build(layout=None, variant="improved", terms=TERMS, lookup="dominant"):
@@ -327,7 +387,12 @@ def build(layout=None, variant="improved", terms=TERMS, lookup="dominant"):
     headroom = g.vmath("MAXIMUM", g.vmath("SUBTRACT", (1.0, 1.0, 1.0), d_prime), (0.0, 0.0, 0.0))
 
     # Single scatter: prefiltered levels along R, linear in roughness between the two nearest.
-    if lay.get("specular_sampling", "atlas") == "atlas":
+    if lookup in ("fitted", "lights"):
+        if lay.get("specular_sampling", "atlas") != "atlas":
+            raise ValueError(f"lookup {lookup!r} needs the atlas sampling")
+        table = "mix_full" if lookup == "fitted" else "mix_residual"
+        prefiltered = _fitted_pair(g, table, mu, rough, n, refl_dir, lay)
+    elif lay.get("specular_sampling", "atlas") == "atlas":
         prefiltered = _specular_atlas(g, rough, refl_dir, lay)
     else:
         prefiltered = None
@@ -336,6 +401,11 @@ def build(layout=None, variant="improved", terms=TERMS, lookup="dominant"):
             term = g.vmath("SCALE", col, scale=w)
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
     single = g.vmath("MULTIPLY", prefiltered, e_f)
+    if lookup == "lights":
+        count = int(lay.get("lights", 0))
+        if count < 1:
+            raise ValueError("lookup 'lights' needs a bake with extracted lights (layout 'lights')")
+        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, count))
 
     uv = g.group(equirect_taps.build_uv(), Direction=n)
     # Multiple scattering: M(n; rough), levels stacked in y.

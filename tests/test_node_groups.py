@@ -346,3 +346,72 @@ def test_specular_atlas_is_shelf_packed():
         covered[y0 : y0 + h, x0 : x0 + w] += 1
         np.testing.assert_array_equal(atlas[y0 : y0 + h, x0 : x0 + w, :3], img[::-1])
     assert covered.max() == 1
+
+
+def _lit_setup(seed=21):
+    """The stand-in bake plus two lights (light_shading.lights_array rows) and its images."""
+    bake = make_bake()
+    rng = seeded_rng(seed)
+    dirs = rng.normal(size=(2, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    bake.lights = np.zeros((2, 8))
+    bake.lights[:, :3] = dirs
+    bake.lights[:, 3] = (0.01, 0.2)  # spread (rad): a sun, a softbox
+    bake.lights[:, 4:7] = rng.uniform(1.0, 30.0, (2, 3))
+    bake.lights[:, 7] = (1e-4, 0.1)
+    images, layout = node_images.node_images(bake)
+    return bake, images, layout
+
+
+@pytest.mark.parametrize("lookup", ["fitted", "lights"])
+@pytest.mark.parametrize("name", ["gold", "copper", "mixed"])
+def test_fitted_rungs_match_the_core_model(name, lookup):
+    """Rungs 4 and 5 (fitted lookup pairs; lights + residual pair) against split_model, which
+    reads the same mixture tables with numpy and shades the lights with light_shading."""
+    bake, images, layout = _lit_setup()
+    graph = imageworks_ibl.build(layout, lookup=lookup)
+    n, v = random_points(60, seed=17)
+    base, refl, tint, rough = MATERIALS[name]
+    for x in (rough, 0.25):  # on a table row and between rows
+        got = run_spec(graph, images, n, v, base, refl, tint, x)["Color"]
+        want = split_model.radiance(bake, n, v, base, refl, tint, x, lookup=lookup)
+        rel = np.abs(got - want) / want
+        assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, x, rel.max())
+    plain = run_spec(
+        imageworks_ibl.build(layout, lookup="reflection"), images, n, v, *MATERIALS[name]
+    )
+    assert np.abs(plain["Color"] - got).max() > 1e-3  # the rungs really differ
+
+
+def test_light_subgroup_is_the_exact_brdf():
+    """The lights' share of the node group equals light_shading.shade (both exact formulas)."""
+    from addon.core import light_shading
+
+    bake, images, layout = _lit_setup()
+    dark = dict(images)
+    dark["env:lights"] = node_images.lights_image(bake.lights * [1, 1, 1, 1, 0, 0, 0, 1])
+    graph = imageworks_ibl.build(layout, lookup="lights")
+    n, v = random_points(300, seed=4)
+    for name in ("gold", "semiconductor", "dielectric"):
+        base, refl, tint, _ = MATERIALS[name]
+        for rough in (0.0, 0.05, 0.3, 1.0):
+            lit = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
+            unlit = run_spec(graph, dark, n, v, base, refl, tint, rough)["Color"]
+            want = light_shading.shade(bake.lights, n, v, rough, refl, tint)
+            scale = max(np.abs(want).max(), 1e-12)
+            np.testing.assert_allclose(lit - unlit, want, atol=2e-6 * scale, rtol=1e-5)
+
+
+def test_light_constants_agree_with_the_core():
+    from addon.core import ggx, light_shading
+    from node_groups import light
+
+    assert light.WIDEN == light_shading.WIDEN
+    assert light.MU_MIN == ggx.MU_MIN and light.ALPHA_MIN == ggx.ALPHA_EVAL_MIN
+
+
+def test_lights_lookup_needs_a_bake_with_lights(setup):
+    _, _, layout = setup
+    assert layout["lights"] == 0
+    with pytest.raises(ValueError, match="lights"):
+        imageworks_ibl.build(layout, lookup="lights")

@@ -22,6 +22,8 @@ EEVEE_RTOL = 1.2e-3
 #: Cycles: float32 film and maths; the pixel centre is jittered inside the 0.01-px box filter.
 #: Measured max 1.2e-4, mean 2.4e-5.
 CYCLES_RTOL = 5e-4
+#: Cycles with rung 5's lights (see test_fitted_rungs_render_as_evaluated).
+CYCLES_LIGHTS_RTOL = 1e-3
 
 
 def smooth_bake():
@@ -106,6 +108,40 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
     assert np.all(pixels[core][:, 3] > 0.999)
     corner = ~inside
     assert np.all(pixels[corner][:, 3] < 1e-3)
+
+
+def lit_bake():
+    """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5."""
+    b = smooth_bake()
+    d = np.array([[0.3, -0.8, 0.52], [-0.6, -0.3, -0.74]])
+    b.lights = np.zeros((2, 8))
+    b.lights[:, :3] = d / np.linalg.norm(d, axis=1, keepdims=True)
+    b.lights[:, 3] = (0.02, 0.15)  # spread (rad)
+    b.lights[:, 4:7] = ((5.0, 4.0, 3.0), (1.0, 2.0, 0.5))
+    b.lights[:, 7] = (1e-3, 0.07)
+    return b
+
+
+@pytest.mark.parametrize("lookup", ["fitted", "lights"])
+@pytest.mark.parametrize("engine,rtol", [("eevee", EEVEE_RTOL), ("cycles", CYCLES_RTOL)])
+def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
+    """Rungs 4 and 5 (two fitted lookups; lights through .IW Light plus the residual's pair)
+    in Eevee and Cycles: the same film-precision tolerance as the default rung."""
+    from addon.blender import probe
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, f"probe_{engine}_{lookup}.exr")
+        pixels, arrays, graph = probe.render_probe(
+            lit_bake(), PARAMS, SIZE, engine, out, lookup=lookup
+        )
+    want, core, _ = expected(arrays, graph, SIZE)
+    rel = np.abs(pixels[core][:, :3] - want) / np.abs(want)
+    print(engine, lookup, "max rel", rel.max(), "mean rel", rel.mean())
+    if engine == "cycles" and lookup == "lights":
+        # The lights' highlights are steeper than the smooth maps, so Cycles' pixel jitter
+        # inside the 0.01 px filter moves them more: measured max 6.9e-4 (mean 5e-5).
+        rtol = CYCLES_LIGHTS_RTOL
+    assert rel.max() < rtol, (engine, lookup, rel.max())
 
 
 def sampling_graph():

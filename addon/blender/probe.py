@@ -103,18 +103,25 @@ def render_probe(
     return probe.render(params, out), probe.arrays, probe.graph
 
 
-def bake_from_hdri(path, progress=None):
-    """The environment bake (addon/core/env/bake.py, issue 3) of an HDRI file."""
+#: Lights extracted for the "lights" lookup (rung 5): BEYOND_SPLIT_SUM.md's four regions.
+LIGHTS_MAX = 4
+
+
+def bake_from_hdri(path, progress=None, lights=False):
+    """The environment bake (addon/core/env/bake.py, issue 3) of an HDRI file; lights=True
+    extracts the lights (rung 5: EnvConfig.lights_max = LIGHTS_MAX)."""
     from ..core.env import bake as env_bake
 
-    return env_bake.bake_environment(path, progress=progress)
+    cfg = env_bake.EnvConfig(lights_max=LIGHTS_MAX if lights else 0)
+    return env_bake.bake_environment(path, cfg, progress=progress)
 
 
 def run_cli(args):
     from ..cli import progress
 
     progress(f"baking the environment of {args.hdri}")
-    bake = bake_from_hdri(args.hdri, progress)
+    lookup = getattr(args, "lookup", "dominant")
+    bake = bake_from_hdri(args.hdri, progress, lights=lookup == "lights")
     params = {
         "Base Color": args.albedo,
         "Reflectivity": args.reflectivity,
@@ -131,7 +138,7 @@ def run_cli(args):
         args.variant,
         args.samples,
         args.hdri,
-        lookup=getattr(args, "lookup", "dominant"),
+        lookup=lookup,
     )
     a = pixels[..., 3] > 0.5
     print(f"wrote {args.out}: {args.size}x{args.size}, mean radiance {pixels[a, :3].mean():.5g}")

@@ -129,7 +129,7 @@ def group_tiles(path, mats, roughs, size, progress, lookup=None):
     from ..blender import scene as bl_scene
     from . import gallery
 
-    bake = bl_probe.bake_from_hdri(path)
+    bake = bl_probe.bake_from_hdri(path, lights=lookup == "lights")
     bl_scene.reset()
     params = [
         [
@@ -218,6 +218,15 @@ def native_tiles(path, env_id, engine, roughs, size, progress, seed=0):
     return tiles
 
 
+#: Node-group columns: (row field, lookup, heading). "eevee" is the group's default lookup.
+RUNGS = (
+    ("eevee", None, "default lookup"),
+    ("plain", "reflection", "rung 1 (along R)"),
+    ("fitted", "fitted", "rung 4 (fitted pair)"),
+    ("lights", "lights", "rung 5 (lights + fitted residual)"),
+)
+
+
 def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=()):
     """Rows of figures and kept images.
 
@@ -238,29 +247,27 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
     for name in hdris:
         path = os.path.join(wd, f"{name}.exr")
         env, env_id = env_of(path)
-        tiles = group_tiles(path, mats, roughs, SIZE, progress)
-        plain = group_tiles(path, mats, roughs, SIZE, progress, lookup="reflection")
+        tiles = {
+            f: group_tiles(path, mats, roughs, SIZE, progress, lookup=lk) for f, lk, _ in RUNGS
+        }
         for i, (mat, (r, g, rho)) in enumerate(mats.items()):
             for j, rough in enumerate(roughs):
                 t0 = time.perf_counter()
                 exact, floor = reference(env, env_id, SIZE, rough, r, g, rho)
-                eevee = tiles[i, j, :, :, :3]
-                row = {
-                    "hdri": name,
-                    "material": mat,
-                    "rough": rough,
-                    "eevee": ref.metrics(eevee, exact),
-                    "plain": ref.metrics(plain[i, j, :, :, :3], exact),
-                    "floor": ref.metrics(floor, exact),
-                    "ref_s": time.perf_counter() - t0,
-                }
+                eevee = tiles["eevee"][i, j, :, :, :3]
+                row = {"hdri": name, "material": mat, "rough": rough}
+                for field, _, _ in RUNGS:
+                    row[field] = ref.metrics(tiles[field][i, j, :, :, :3], exact)
+                row["floor"] = ref.metrics(floor, exact)
+                row["ref_s"] = time.perf_counter() - t0
                 group_rows.append(row)
                 if (name, mat, rough) in keep:
                     images[(name, mat, rough)] = (eevee, exact, floor)
                 progress(
                     f"{name} {mat} {rough:.2f}: Eevee {100 * row['eevee'][0]:.1f}% / "
                     f"{100 * row['eevee'][1]:.1f}%, plain R {100 * row['plain'][0]:.1f}% / "
-                    f"{100 * row['plain'][1]:.1f}%, floor {100 * row['floor'][0]:.1f}% / "
+                    f"{100 * row['plain'][1]:.1f}%, rung 4 {_pct(row['fitted'])}%, "
+                    f"rung 5 {_pct(row['lights'])}%, floor {100 * row['floor'][0]:.1f}% / "
                     f"{100 * row['floor'][1]:.1f}% (reference {row['ref_s']:.0f} s)"
                 )
         if native is True or (native and name in native):
@@ -286,26 +293,26 @@ def _pct(pair):
 
 def group_table(rows):
     """Markdown: one line per (hdri, material, rough)."""
+    heads = " | ".join(f"Eevee, {h}" for _, _, h in RUNGS)
     out = [
-        "| HDRI | material | rough | Eevee, default lookup: rel L2 / MRE (%) "
-        "| Eevee, lookup along R (rung 1) | split-sum floor (exact, along R) |",
-        "|---|---|---:|---:|---:|---:|",
+        f"| HDRI | material | rough | {heads} | split-sum floor (exact, along R) |",
+        "|---|---|---:|" + "---:|" * (len(RUNGS) + 1),
     ]
     for r in rows:
+        cells = " | ".join(_pct(r[f]) for f, _, _ in RUNGS)
         out.append(
-            f"| {r['hdri']} | {r['material']} | {r['rough']:.2f} | {_pct(r['eevee'])} "
-            f"| {_pct(r['plain'])} | {_pct(r['floor'])} |"
+            f"| {r['hdri']} | {r['material']} | {r['rough']:.2f} | {cells} | {_pct(r['floor'])} |"
         )
     return "\n".join(out)
 
 
 def summary_table(rows):
-    """Markdown: per material and rough, the median and max over HDRIs of both figures."""
+    """Markdown: per material and rough, over the HDRIs: median rel L2 / median MRE (max of
+    the two figures' maxima) for every rung and the floor."""
+    heads = " | ".join(h for _, _, h in RUNGS)
     out = [
-        "| material | rough | HDRIs | Eevee rel L2 median / max (%) | Eevee MRE median / max (%) "
-        "| rung-1 rel L2 median / max (%) | rung-1 MRE median / max (%) "
-        "| floor rel L2 median / max (%) | floor MRE median / max (%) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        f"| material | rough | HDRIs | {heads} | split-sum floor |",
+        "|---|---:|---:|" + "---:|" * (len(RUNGS) + 1),
     ]
     keys = []
     for r in rows:
@@ -314,10 +321,9 @@ def summary_table(rows):
     for mat, rough in keys:
         sel = [r for r in rows if r["material"] == mat and r["rough"] == rough]
         cells = []
-        for field in ("eevee", "plain", "floor"):
-            for k in (0, 1):
-                v = 100 * np.array([r[field][k] for r in sel])
-                cells.append(f"{np.median(v):.1f} / {v.max():.1f}")
+        for field in [f for f, _, _ in RUNGS] + ["floor"]:
+            v = 100 * np.array([r[field] for r in sel])
+            cells.append(f"{np.median(v[:, 0]):.1f} / {np.median(v[:, 1]):.1f} ({v.max():.1f})")
         out.append(f"| {mat} | {rough:.2f} | {len(sel)} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 

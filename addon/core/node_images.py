@@ -4,10 +4,12 @@ node_images(bake, lut_dir) -> (images, layout)
   images: {key: (H, W, 4) float32, Blender orientation (array row 0 = bottom image row)}
     lut:ggx_E, lut:ggx_E_avg, lut:F_avg, lut:D0      shipped tables (luts/, luts.load_luts)
     lut:EF_basis, lut:EF_coeff                       rank-4 E_F basis (ef_basis.py)
-    env:spec_atlas prefiltered single-scatter levels stacked bottom-up (default sampling)
+    lut:mix_full, lut:mix_residual                   fitted lookup pairs (lookup_mix.py)
+    env:spec_atlas prefiltered single-scatter levels shelf-packed (default sampling)
     env:spec_dir   (1, L) directory: texel l = (x0, y0, width, height) of level l's tile
     env:spec:<l>   level l alone, for Environment Texture Linear (specular_sampling
                    "environment")
+    env:lights     (1, 2 L) extracted lights (bakes with lights only; lights_image)
     env:M          atlas of the M(n; rough) levels, level l in texel rows [l H, (l + 1) H)
     env:Q          Q(n; rough_i, r_k) by colour channel: tile (x = c W, y = i H), RGBA = the r
                    slices k = 0..3 of channel c (q_atlas)
@@ -22,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ef_basis, luts
+from . import ef_basis, lookup_mix, luts
 
 
 class LayoutError(ValueError):
@@ -65,8 +67,11 @@ def lut_images(lut_dir=None):
     basis = ef_basis.load(lut_dir)
     images = {f"lut:{k}": _rgba(arrays[k]) for k in ("ggx_E", "ggx_E_avg", "F_avg", "D0")}
     images.update({f"lut:{k}": _rgba(basis[k]) for k in ("EF_basis", "EF_coeff")})
+    for name, table in lookup_mix.load(lut_dir).items():
+        images[f"lut:mix_{name}"] = lookup_mix.table_image(table)
     d0 = manifest["tables"]["D0"]
     shapes = {k.split(":")[1]: v.shape[:2] for k, v in images.items()}
+    shapes["mix_n_mu"] = len(lookup_mix.MU_NODES)
     shapes["D0_n_mu"] = int(d0["slices"]["width"])
     shapes["D0_n_r"] = int(d0["slices"]["axis"]["count"])
     return images, shapes
@@ -118,6 +123,13 @@ def specular_atlas(levels):
     return atlas, directory
 
 
+def lights_image(lights):
+    """(1, 2 L, 4) float32: texel 2j = (direction, spread), 2j + 1 = (RGB power, solid angle)
+    of light j (light_shading.lights_array rows)."""
+    arr = np.asarray(lights, np.float64).reshape(-1, 8)
+    return arr.reshape(1, 2 * arr.shape[0], 4).astype(np.float32)
+
+
 def env_images(bake, specular_sampling="atlas"):
     """Environment images and the layout part that describes them.
 
@@ -161,6 +173,10 @@ def env_images(bake, specular_sampling="atlas"):
     diffuse.update(rough0=q0, rough_step=qstep, r0=r0, r_step=rstep)
     layout = {"specular_rough": rough, "multiple": multiple, "diffuse": diffuse}
     layout["specular_sampling"] = specular_sampling
+    lights = getattr(bake, "lights", None)
+    layout["lights"] = 0 if lights is None else int(np.asarray(lights).shape[0])
+    if layout["lights"]:
+        images["env:lights"] = lights_image(lights)
     if spec_layout is not None:
         layout["specular_atlas"] = spec_layout
     return images, layout

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import model
+from . import light_shading, lookup_mix, model
 from .env.equirect import sample_bilinear
 
 
@@ -69,9 +69,28 @@ def dominant_direction(n, refl_dir, rough, gate=(0.3, 0.25)):
     return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
 
 
-def radiance(bake, normals, view, base, refl, tint, rough, variant="improved", lookup="dominant"):
+LOOKUPS = ("dominant", "reflection", "fitted", "lights")
+
+
+def radiance(
+    bake,
+    normals,
+    view,
+    base,
+    refl,
+    tint,
+    rough,
+    variant="improved",
+    lookup="dominant",
+    mix_tables=None,
+):
     """Radiance (P, 3) of the split-integral model with exact directional albedos; lookup is
-    "dominant" or "reflection" (where the prefiltered levels are read, as in the node group)."""
+    one of LOOKUPS, as in the node group: "dominant" / "reflection" read one level pair along
+    the dominant direction / R; "fitted" reads the fitted pair of table "full", "lights" the
+    pair of table "residual" from the bake's (residual) levels plus the bake's lights shaded
+    exactly (light_shading.shade). mix_tables: {name: table} (default lookup_mix.load())."""
+    if lookup not in LOOKUPS:
+        raise ValueError(f"unknown specular lookup {lookup!r}: use one of {LOOKUPS}")
     n = np.asarray(normals, np.float64)
     v = np.asarray(view, np.float64)
     npts = n.shape[0]
@@ -84,12 +103,25 @@ def radiance(bake, normals, view, base, refl, tint, rough, variant="improved", l
     refl_dir = 2.0 * nv[:, None] * n - v
     if lookup == "dominant":
         refl_dir = dominant_direction(n, refl_dir, rough)
-    elif lookup != "reflection":
-        raise ValueError(f"unknown specular lookup {lookup!r}: use 'dominant' or 'reflection'")
     _, parts = model.total_albedo(mu, rough, r, g, np.zeros_like(r), variant="improved")
     e = parts["E"][:, None]
     p, m, q = env_terms(bake, n, refl_dir, rough, r)
+    if lookup in ("fitted", "lights"):
+        tables = mix_tables or lookup_mix.load()
+        table = tables["full" if lookup == "fitted" else "residual"]
+        p = lookup_mix.predict(
+            lambda x, d: level_mix(bake.specular, bake.specular_rough, x, d),
+            n,
+            refl_dir,
+            mu,
+            rough,
+            table,
+        )
     out = p * parts["E_F"] + (1.0 - e) * parts["F_ms"] * m
+    if lookup == "lights":
+        if getattr(bake, "lights", None) is None:
+            raise ValueError("lookup 'lights' needs a bake with extracted lights")
+        out += light_shading.shade(bake.lights, n, v, rough, r, g)
     if variant == "improved":
         out += rho * (1.0 - g) * (1.0 - parts["D0"]) * q
     elif variant == "conventional":

@@ -22,10 +22,11 @@ import os
 
 import numpy as np
 
-from .. import exr
+from .. import exr, light_shading
 from . import bright as bright_mod
 from . import hdri as hdri_mod
 from . import kernels, prefilter
+from . import lights as lights_mod
 
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
@@ -60,6 +61,11 @@ class EnvConfig:
     bright_tau: float = bright_mod.TAU
     bright_max: int = bright_mod.MAX_COUNT
     lut_dir: str | None = None
+    #: Light extraction (issue 4 rung 5, lights.py): up to lights_max compact regions above
+    #: lights_k x the mean luminance become lights (EnvBake.lights) and the specular levels are
+    #: baked from the clamped residual; M and Q always see the whole environment. 0: off.
+    lights_max: int = 0
+    lights_k: float = 10.0
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -90,6 +96,9 @@ class EnvBake:
     diffuse_rough: list
     diffuse_r: list
     info: dict = dataclasses.field(default_factory=dict)
+    #: (lights_max, 8) extracted lights (light_shading.lights_array) or None (no extraction):
+    #: the specular levels are then the residual's.
+    lights: np.ndarray | None = None
 
     def images(self):
         """(name, kind, params, image) for every stored image, in file order."""
@@ -147,6 +156,7 @@ class EnvBake:
             "diffuse_rough": list(map(float, self.diffuse_rough)),
             "diffuse_r": list(map(float, self.diffuse_r)),
             "images": entries,
+            "lights": None if self.lights is None else np.asarray(self.lights).tolist(),
             **self.info,
         }
         with open(os.path.join(out_dir, MANIFEST), "w") as f:
@@ -182,6 +192,7 @@ class EnvBake:
             diffuse_rough=dr,
             diffuse_r=dg,
             info=info,
+            lights=None if man.get("lights") is None else np.asarray(man["lights"], np.float64),
         )
 
 
@@ -199,6 +210,16 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     if progress:
         progress(f"{lights.count} bright texels handled as exact point lights")
     pyr = hdri_mod.pyramid(residual)
+    spec_image, spec_pyr, spec_bright, extracted = image, pyr, lights, None
+    if cfg.lights_max > 0:
+        ext = lights_mod.extract_lights(image, cfg.lights_k, cfg.lights_max)
+        extracted = light_shading.lights_array(ext.lights, cfg.lights_max)
+        spec_image = ext.residual
+        spec_res, spec_bright = bright_mod.split(spec_image, cfg.bright_tau, cfg.bright_max)
+        spec_pyr = hdri_mod.pyramid(spec_res)
+        if progress:
+            share = ext.lights_energy / max(ext.total_energy, 1e-300)
+            progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
     work_h = image.shape[0]
     levels = prefilter.plan(work_h, cfg.specular_levels, cfg.specular_heights, cfg.source_factor)
     if cfg.specular_keep is not None:
@@ -210,7 +231,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
             )
         levels = [levels[i] for i in keep]
     specular = prefilter.prefilter(
-        pyr, levels, progress, bright=lights, level0=image, tail=cfg.specular_tail
+        spec_pyr, levels, progress, bright=spec_bright, level0=spec_image, tail=cfg.specular_tail
     )
 
     def zonal(kernel_list, out_h, factor):
@@ -249,6 +270,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     return EnvBake(
         specular=specular,
         specular_rough=[lv[0] for lv in levels],
+        lights=extracted,
         multiple=multiple,
         multiple_rough=list(cfg.multiple_rough),
         diffuse=diffuse,

@@ -47,6 +47,9 @@ class Light:
     power: np.ndarray
     n_texels: int
     peak_luminance: float
+    #: RMS angle (radians) of the light's luminance power about its direction: spread^2 =
+    #: sum w |d - c|^2 / sum w = 2 (1 - |sum w d| / sum w), w = excess luminance x dOmega.
+    spread: float = 0.0
 
     @property
     def angular_radius(self):
@@ -65,6 +68,7 @@ class Light:
             "power_rgb": [float(v) for v in self.power],
             "n_texels": int(self.n_texels),
             "peak_luminance": float(self.peak_luminance),
+            "spread_rad": float(self.spread),
         }
 
 
@@ -200,9 +204,11 @@ def extract_lights(image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kep
         np.maximum.at(peak, lab, lum[mask])
         order = np.argsort(-(power @ LUMA), kind="stable")
         keep = order[: max(max_lights, 0)]
+        weight = np.bincount(lab, ylum, n)
         for r in keep:
             c = centroid[r]
             norm = np.linalg.norm(c)
+            mean_cos = min(norm / weight[r], 1.0) if weight[r] > 0 else 1.0
             lights.append(
                 Light(
                     direction=c / norm if norm > 0 else c,
@@ -210,6 +216,7 @@ def extract_lights(image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kep
                     power=power[r].copy(),
                     n_texels=int(count[r]),
                     peak_luminance=float(peak[r]),
+                    spread=float(np.sqrt(2.0 * (1.0 - mean_cos))),
                 )
             )
     kept_mask = np.isin(labels, keep) if clamp == "kept" else mask

@@ -1,0 +1,77 @@
+"""Extracted lights shaded with the exact single-scatter BRDF (issue 4, rung 5).
+
+A light j (env/lights.py) is a compact bright region of the environment: unit direction l_j,
+RGB power Phi_j = sum of its excess radiance x solid angle (W sr^-1 m^-2 x sr, i.e. the
+irradiance it gives at normal incidence) and spread sigma_j (RMS angle of its power about l_j,
+lights.Light.spread). Its single-scatter radiance towards v is the GGX microfacet BRDF
+(Walter 2007; height-correlated Smith, Heitz 2014) times the cosine:
+
+    L_j = D(n.h; alpha_j) G2(n.v, n.l; alpha) F(v.h; r, g) / (4 n.v) Phi_j,   h = (v + l) / |v + l|
+
+zero when n.l <= 0. F is the project's Fresnel (Gulbrandsen 2014 through the approximate
+conductor formula, fresnel.fresnel_artistic). A point light is right while the lobe is much
+wider than the region; for sharp lobes the region's extent is folded into the distribution by
+widening it (Karis 2013's sphere-light idea): alpha_j^2 = alpha^2 + WIDEN sigma_j^2, with D
+normalised at the widened alpha (so the light's energy is kept). WIDEN is chosen by measurement
+(tools/fit_lookup_mix.py prints the sweep; docs/beyond_split_sum.md).
+
+Layout of the node image "env:lights" (node_images.lights_image): 2 texels per light,
+(l_x, l_y, l_z, sigma) and (Phi_r, Phi_g, Phi_b, solid angle); unused lights have Phi = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import ggx
+from .fresnel import fresnel_artistic
+
+#: alpha_j^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/fit_lookup_mix.py prints the sweep).
+WIDEN = 1.0
+#: Texels per light in the node image.
+TEXELS_PER_LIGHT = 2
+
+
+def lights_array(lights, max_lights):
+    """(max_lights, 8) float64: direction, spread (rad), RGB power, solid angle per light."""
+    out = np.zeros((int(max_lights), 8))
+    for j, light in enumerate(list(lights)[: int(max_lights)]):
+        out[j, :3] = light.direction
+        out[j, 3] = light.spread
+        out[j, 4:7] = light.power
+        out[j, 7] = light.solid_angle
+    return out
+
+
+def widened_alpha(alpha, spread, widen=WIDEN):
+    """sqrt(alpha^2 + widen spread^2), at most 1."""
+    return np.minimum(np.sqrt(np.square(alpha) + widen * np.square(spread)), 1.0)
+
+
+def shade(lights, normals, view, rough, r, g, widen=WIDEN):
+    """Sum over lights of L_j: (P, 3). lights: (L, 8) (lights_array); normals, view: (P, 3)
+    unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3)."""
+    lights = np.asarray(lights, np.float64).reshape(-1, 8)
+    n = np.asarray(normals, np.float64)
+    v = np.asarray(view, np.float64)
+    p = n.shape[0]
+    rough = np.broadcast_to(np.clip(np.asarray(rough, np.float64), 0.0, 1.0), (p,))
+    alpha = np.maximum(rough * rough, ggx.ALPHA_EVAL_MIN)
+    r = np.broadcast_to(np.asarray(r, np.float64), (p, 3))
+    g = np.broadcast_to(np.asarray(g, np.float64), (p, 3))
+    nv = np.maximum(np.sum(n * v, -1), ggx.MU_MIN)
+    out = np.zeros((p, 3))
+    for d, spread, power in zip(lights[:, :3], lights[:, 3], lights[:, 4:7], strict=True):
+        if not np.any(power > 0.0):
+            continue
+        nl = n @ d
+        h = v + d[None, :]
+        h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
+        nh = np.sum(n * h, -1)
+        vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
+        dist = ggx.ndf(nh, widened_alpha(alpha, spread, widen))
+        g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
+        f = fresnel_artistic(vh[:, None], r, g)
+        scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)
+        out += scale[:, None] * f * power[None, :]
+    return out

@@ -1,0 +1,214 @@
+"""Fitted mixtures of prefiltered lookups (issue 4, rungs 4 and 5): the table and its model.
+
+The split sum reads one prefiltered level along R. The exact single-scatter lobe leans towards
+the normal and stretches at grazing angles; a mixture of K = 2 lookups on the n..R arc follows
+it far better (../shared/docs/BEYOND_SPLIT_SUM.md: a broad lookup near n plus a narrow one near
+R):
+
+    L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
+
+with P the baked levels (linear in roughness between levels, as the node group reads them).
+Per roughness row rough_i (ROUGH_NODES) the two lookups (t_k, s_k) are chosen from CANDIDATES
+by greedy forward selection and their weights are piecewise linear in mu_o (hat functions on
+MU_NODES), all non-negative, fitted by least squares against the exact model
+(probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F carries the
+material) on the probe under a set of training HDRIs, every pixel weighted so that both the
+relative L2 and the per-pixel relative error count (fit_weights; tools/fit_lookup_mix.py).
+Between rows, t, s and w interpolate linearly in rough; between mu
+nodes, w interpolates linearly: the node group's bilinear table read, mirrored by predict().
+
+Two tables ship (luts/lookup_mix.json): "full" fitted on the whole environment (rung 4) and
+"residual" fitted on the light-extracted residual (rung 5, with the lights shaded exactly by
+light_shading.py). Node image "lut:mix_<name>" (table_image): (n_rough, 2 n_mu) RGBA, row i =
+rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k, s_k, w_k(mu_j), 0).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .bases.lsq import nnls_gram
+
+ROUGH_NODES = tuple(i / 10 for i in range(11))
+MU_NODES = tuple(j / 8 for j in range(9))
+K = 2
+CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
+CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
+FILE = "lookup_mix.json"
+NAMES = ("full", "residual")
+
+
+def candidates():
+    return [(t, s) for t in CANDIDATE_T for s in CANDIDATE_S]
+
+
+def lerp_dirs(n, refl, t):
+    """normalize((1 - t) n + t R); t (P,) or scalar."""
+    t = np.asarray(t, np.float64)
+    t = t[..., None] if t.ndim else t
+    d = (1.0 - t) * n + t * refl
+    return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
+
+
+def hat(x, nodes):
+    """Piecewise-linear interpolation weights (P, len(nodes)) of x on sorted nodes (clamped)."""
+    nodes = np.asarray(nodes, np.float64)
+    x = np.clip(np.asarray(x, np.float64), nodes[0], nodes[-1])
+    eye = np.eye(len(nodes))
+    return np.stack([np.interp(x, nodes, eye[i]) for i in range(len(nodes))], axis=-1)
+
+
+def mirror_table():
+    """The table of the plain lookup along R (t = 1, s = 1, w = 1): rung 1 as a mixture."""
+    keys = np.zeros((len(ROUGH_NODES), K, 2))
+    keys[:, :, 0] = 1.0
+    keys[:, :, 1] = 1.0
+    w = np.zeros((len(ROUGH_NODES), len(MU_NODES), K))
+    w[:, :, 0] = 1.0
+    return {"rough": list(ROUGH_NODES), "mu": list(MU_NODES), "keys": keys, "weights": w}
+
+
+def table_image(table):
+    """(n_rough, K n_mu, 4) float32 node image (Blender orientation: row 0 = rough 0)."""
+    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    n_r, n_mu = w.shape[:2]
+    out = np.zeros((n_r, K * n_mu, 4), np.float32)
+    for k in range(K):
+        cols = slice(k * n_mu, (k + 1) * n_mu)
+        out[:, cols, 0] = keys[:, k, 0][:, None]
+        out[:, cols, 1] = keys[:, k, 1][:, None]
+        out[:, cols, 2] = w[:, :, k]
+    return out
+
+
+def params_at(table, mu, rough):
+    """(t, s, w) of each lookup at each point, each (P, K), bilinear as the node group reads."""
+    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    hr = hat(rough, table["rough"])  # (P, R)
+    hm = hat(mu, table["mu"])  # (P, M)
+    t = hr @ keys[:, :, 0]
+    s = hr @ keys[:, :, 1]
+    wk = np.einsum("pr,pm,rmk->pk", hr, hm, w)
+    return t, s, wk
+
+
+def predict(level_mix, normals, refl, mu, rough, table):
+    """sum_k w_k P(d_k; clamp(s_k rough)): (P, 3). level_mix(rough (P,), directions (P, 3))
+    samples the prefiltered levels (e.g. split_model.level_mix over a bake)."""
+    rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
+    t, s, w = params_at(table, mu, rough)
+    out = np.zeros(normals.shape)
+    for k in range(K):
+        if not np.any(w[:, k] != 0.0):
+            continue
+        d = lerp_dirs(normals, refl, t[:, k])
+        out += w[:, k, None] * level_mix(np.clip(s[:, k] * rough, 0.0, 1.0), d)
+    return out
+
+
+#: Floor of the relative term's denominator, as a fraction of the case's mean (fit_weights).
+REL_FLOOR = 0.05
+
+
+def fit_weights(y):
+    """Row weights of one case (reference values y, flattened): the squared residual then sums
+    the relative L2 term ||a - y||^2 / ||y||^2 and a per-pixel relative term
+    mean((a - y)^2 / (|y| + REL_FLOOR mean |y|)^2), so both of issue 4's figures count."""
+    y = np.abs(np.asarray(y, np.float64))
+    rel = 1.0 / (y.size * np.square(y + REL_FLOOR * max(y.mean(), 1e-300)))
+    return np.sqrt(1.0 / max(float(y @ y), 1e-300) + rel)
+
+
+def _system(cases, cols_of):
+    """Normal equations over cases; cols_of(case) -> (rows, unknowns) design, case.y; rows
+    weighted by case.scale (a scalar or one weight per row, fit_weights)."""
+    g, rhs, yy = 0.0, 0.0, 0.0
+    for case in cases:
+        scale = np.asarray(case.scale, np.float64)
+        a = cols_of(case) * (scale[:, None] if scale.ndim else scale)
+        y = case.y * scale
+        g = g + a.T @ a
+        rhs = rhs + a.T @ y
+        yy += float(y @ y)
+    return g, rhs, yy
+
+
+def fit_row(cases, rough):
+    """Two lookups for one roughness row, greedy over candidates(); weights hat-linear in mu.
+
+    cases: objects with .normals .refl .mu .e (P,) .y (ref flattened over interior pixels x 3)
+    .interior (P,) bool, .scale, .level_mix(rough, dirs). Returns (keys (K, 2), weights
+    (n_mu, K), rss, yy)."""
+    cache = {}
+
+    def block(case, key):
+        ck = (id(case), key)
+        if ck not in cache:
+            t, s = key
+            d = lerp_dirs(case.normals, case.refl, t)
+            p = case.level_mix(np.full(case.mu.shape, min(1.0, s * rough)), d)  # (P, 3)
+            hm = hat(case.mu, MU_NODES) * case.e[:, None]  # (P, M)
+            sel = case.interior
+            cache[ck] = (hm[sel][:, None, :] * p[sel][:, :, None]).reshape(-1, len(MU_NODES))
+        return cache[ck]
+
+    chosen = []
+    best = None
+    for _ in range(K):
+        best = None
+        for key in candidates():
+            if key in chosen:
+                continue
+            keys = chosen + [key]
+            g, rhs, yy = _system(cases, lambda c, ks=keys: np.hstack([block(c, q) for q in ks]))
+            x = nnls_gram(g + 1e-12 * np.eye(g.shape[0]), rhs)
+            rss = yy - 2 * x @ rhs + x @ g @ x
+            if best is None or rss < best[0]:
+                best = (rss, key, x, yy)
+        chosen.append(best[1])
+    rss, _, x, yy = best
+    w = x.reshape(K, len(MU_NODES)).T
+    # Order (t, s) lexicographically, so neighbouring rows that chose the same keys pair them
+    # the same way (the node group interpolates t, s and w between rows).
+    order = sorted(range(K), key=lambda i: chosen[i])
+    keys = np.array(chosen, np.float64)[order]
+    return keys, w[:, order], float(rss), float(yy)
+
+
+def save(tables, path, meta):
+    """Write {name: table} with provenance `meta` as JSON."""
+    doc = dict(meta)
+    doc["tables"] = {
+        name: {
+            "rough": list(t["rough"]),
+            "mu": list(t["mu"]),
+            "keys": np.asarray(t["keys"]).round(6).tolist(),
+            "weights": np.asarray(t["weights"]).round(6).tolist(),
+        }
+        for name, t in tables.items()
+    }
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1, sort_keys=True)
+        f.write("\n")
+
+
+def load(lut_dir=None, path=None):
+    """{name: table} from luts/lookup_mix.json (keys and weights as arrays)."""
+    if path is None:
+        from .luts import default_lut_dir
+
+        path = os.path.join(lut_dir or default_lut_dir(), FILE)
+    with open(path) as f:
+        doc = json.load(f)
+    out = {}
+    for name, t in doc["tables"].items():
+        out[name] = {
+            "rough": t["rough"],
+            "mu": t["mu"],
+            "keys": np.asarray(t["keys"], np.float64),
+            "weights": np.asarray(t["weights"], np.float64),
+        }
+    return out

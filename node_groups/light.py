@@ -1,0 +1,105 @@
+"""`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
+
+    L = D(n.h; alpha') G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l), n.l > 0
+    alpha'^2 = min(alpha^2 + WIDEN sigma^2, 1)   (the light's spread sigma widens D)
+
+D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
+x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
+approximate conductor Fresnel of Gulbrandsen's (n, k) (fresnel.fresnel_conductor_approx), per
+channel from N and NK2 = n^2 + k^2. Mirrors addon/core/light_shading.shade (tests compare them).
+"""
+
+import math
+
+from ._spec import Graph
+
+NAME = ".IW Light"
+VERSION = 1
+#: = addon.core.light_shading.WIDEN and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
+WIDEN = 1.0
+MU_MIN = 1e-6
+ALPHA_MIN = 1e-3
+
+
+def smith_lambda(g, mu, alpha2):
+    mu = g.math("MAXIMUM", mu, MU_MIN)
+    mu2 = g.math("MULTIPLY", mu, mu)
+    x = g.math("MULTIPLY", alpha2, g.math("DIVIDE", g.math("SUBTRACT", 1.0, mu2), mu2))
+    root = g.math("SQRT", g.math("ADD", 1.0, x))
+    return g.math("DIVIDE", x, g.math("MULTIPLY", 2.0, g.math("ADD", 1.0, root)))
+
+
+def build():
+    g = Graph(NAME, VERSION, "One extracted light through the exact single-scatter BRDF")
+    n = g.add_input("Normal", "vector", "Unit shading normal (world)", hide_value=True)
+    v = g.add_input("View", "vector", "Unit direction towards the viewer (world)", hide_value=True)
+    alpha = g.add_input("Alpha", "float", "GGX alpha = roughness^2", default=0.09)
+    lam_o = g.add_input("Lambda O", "float", "Smith Lambda(n.v)", default=0.0)
+    nv = g.add_input("NV", "float", "n.v, at least MU_MIN", default=1.0)
+    ior = g.add_input("N", "vector", "Gulbrandsen n per channel", hide_value=True)
+    nk2 = g.add_input("NK2", "vector", "n^2 + k^2 per channel", hide_value=True)
+    ldir = g.add_input("Direction", "vector", "Unit direction to the light", hide_value=True)
+    theta = g.add_input(
+        "Spread", "float", "RMS angle of the light's power about Direction (radians)", default=0.0
+    )
+    power = g.add_input("Power", "color", "RGB power: radiance x solid angle", default=0.0)
+    g.add_output("Color", "color", "Reflected radiance of this light")
+
+    nl = g.vmath("DOT_PRODUCT", n, ldir)
+    h = g.vmath("NORMALIZE", g.vmath("ADD", v, ldir))
+    nh = g.math("MAXIMUM", g.vmath("DOT_PRODUCT", n, h), 0.0)
+    vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
+    a = g.math("MAXIMUM", alpha, ALPHA_MIN)
+    a2 = g.math("MULTIPLY", a, a)
+    wide2 = g.math(
+        "MINIMUM", g.math("MULTIPLY_ADD", g.math("MULTIPLY", theta, theta), WIDEN, a2), 1.0
+    )
+    den = g.math("MULTIPLY_ADD", g.math("MULTIPLY", nh, nh), g.math("SUBTRACT", wide2, 1.0), 1.0)
+    dist = g.math(
+        "DIVIDE", wide2, g.math("MULTIPLY", math.pi, g.math("MULTIPLY", den, den)), label="D"
+    )
+    dist = g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
+    lam_i = smith_lambda(g, nl, a2)
+    g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
+    scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))
+    scale = g.math("MULTIPLY", scale, g.math("GREATER_THAN", nl, 0.0))
+    # F = (rs + rp) / 2, rs = (nk2 - 2nc + c^2) / (nk2 + 2nc + c^2),
+    # rp = (nk2 c^2 - 2nc + 1) / (nk2 c^2 + 2nc + 1), c = v.h
+    c2 = g.math("MULTIPLY", vh, vh)
+    two_nc = g.vmath("SCALE", ior, scale=g.math("MULTIPLY", vh, 2.0))
+    c2v = g.vmath("SCALE", (1.0, 1.0, 1.0), scale=c2)
+    rs = g.vmath(
+        "DIVIDE",
+        g.vmath("ADD", g.vmath("SUBTRACT", nk2, two_nc), c2v),
+        g.vmath("ADD", g.vmath("ADD", nk2, two_nc), c2v),
+    )
+    nk2c2 = g.vmath("SCALE", nk2, scale=c2)
+    rp = g.vmath(
+        "DIVIDE",
+        g.vmath("ADD", g.vmath("SUBTRACT", nk2c2, two_nc), (1.0, 1.0, 1.0)),
+        g.vmath("ADD", g.vmath("ADD", nk2c2, two_nc), (1.0, 1.0, 1.0)),
+    )
+    f = g.vmath("SCALE", g.vmath("ADD", rs, rp), scale=0.5, label="F")
+    g.set_output("Color", g.vmath("SCALE", g.vmath("MULTIPLY", f, power), scale=scale))
+    return g
+
+
+def ior_terms(g, r, tint):
+    """(N, NK2) per channel from Gulbrandsen's reflectivity r and edge tint (fresnel.rg_to_nk),
+    scalars per channel -> two vectors. R_MAX = 1 - 1e-6 as in the core."""
+    ns, nk2s = [], []
+    for c in range(3):
+        rc = g.math("MINIMUM", r[c], 1.0 - 1e-6)
+        sr = g.math("SQRT", rc)
+        n_min = g.math("DIVIDE", g.math("SUBTRACT", 1.0, rc), g.math("ADD", 1.0, rc))
+        n_max = g.math("DIVIDE", g.math("ADD", 1.0, sr), g.math("SUBTRACT", 1.0, sr))
+        n = g.math("MULTIPLY_ADD", tint[c], g.math("SUBTRACT", n_min, n_max), n_max)
+        k2 = g.math(
+            "MULTIPLY",
+            g.math("SUBTRACT", n_max, n),
+            g.math("SUBTRACT", n, g.math("DIVIDE", 1.0, n_max)),
+        )
+        k2 = g.math("MAXIMUM", k2, 0.0)
+        ns.append(n)
+        nk2s.append(g.math("MULTIPLY_ADD", n, n, k2))
+    return g.combine_xyz(*ns), g.combine_xyz(*nk2s)

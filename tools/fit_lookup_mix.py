@@ -1,0 +1,231 @@
+"""Fit the lookup-mixture tables of issue 4's rungs 4 and 5 and measure them on held-out HDRIs.
+
+    nice .venv/bin/python tools/fit_lookup_mix.py            # writes luts/lookup_mix.json
+
+Training: the probe (SIZE px) under TRAIN (5 of Blender's 8 bundled HDRIs); test: TEST (the
+three of docs/accuracy.md), never seen by the fit. Per roughness row (lookup_mix.ROUGH_NODES)
+the exact single scatter with F = 1 (probe_reference.single_scatter) of the whole environment
+("full", rung 4) and of the light-extracted residual ("residual", rung 5) is fitted by two
+lookups into the default bake's levels (lookup_mix.fit_row). Then prints, per test HDRI and
+roughness (rows and points between rows), single-scatter relL2 / MRE of: the plain lookup
+along R, the fitted mixture, lights + plain residual, lights + fitted residual (all with the
+baked levels, so the bake's own error is included), and the light-widening sweep on TRAIN.
+About 5 min on the 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from addon.core import light_shading, lookup_mix, split_model  # noqa: E402
+from addon.core import probe_reference as pr  # noqa: E402
+from addon.core.albedo import albedo_ss  # noqa: E402
+from addon.core.env import bake as env_bake  # noqa: E402
+from addon.core.env import hdri, lights  # noqa: E402
+from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+
+TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
+TEST = ("forest", "city", "sunset")
+SIZE = 24
+LIGHTS_MAX = 4
+LIGHTS_K = 10.0
+F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
+EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
+WIDEN_SWEEP = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+def _path(name):
+    return next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
+
+
+class Scene:
+    """One HDRI: the working image, its residual, both bakes and the probe's geometry."""
+
+    def __init__(self, name, size=SIZE):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self.env, _ = hdri.prepare(_path(name))
+            self.full = env_bake.bake_environment(self.env)
+            self.lit = env_bake.bake_environment(
+                self.env, env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K)
+            )
+        self.residual = lights.extract_lights(self.env, LIGHTS_K, LIGHTS_MAX).residual
+        self.name = name
+        self.normals, _, _, self.interior = pr.probe_pixels(size)
+        _, _, self.mu = pr.local_frames(self.normals)
+        self.refl = 2.0 * self.mu[:, None] * self.normals - pr.VIEW[None, :]
+        self.view = np.broadcast_to(pr.VIEW, self.normals.shape)
+        self._ref = {}
+
+    def mix(self, which):
+        bake = self.full if which == "full" else self.lit
+        return lambda rough, d: split_model.level_mix(bake.specular, bake.specular_rough, rough, d)
+
+    def ref(self, which, rough):
+        key = (which, rough)
+        if key not in self._ref:
+            env = self.env if which == "full" else self.residual
+            self._ref[key] = pr.single_scatter(env, self.normals, rough, *([F1] * 2))
+        return self._ref[key]
+
+    def lights_part(self, rough, widen=light_shading.WIDEN):
+        return light_shading.shade(
+            self.lit.lights, self.normals, self.view, rough, F1, F1, widen=widen
+        )
+
+    def e(self, rough):
+        p = self.mu.size
+        return albedo_ss(self.mu, rough, np.ones((p, 3)), np.ones((p, 3)))[:, 0]
+
+    def case(self, which, rough):
+        y = self.ref(which, rough)[self.interior].ravel()
+        return SimpleNamespace(
+            normals=self.normals,
+            refl=self.refl,
+            mu=self.mu,
+            e=self.e(rough),
+            interior=self.interior,
+            y=y,
+            scale=lookup_mix.fit_weights(y),
+            level_mix=self.mix(which),
+        )
+
+    def metrics(self, approx, rough):
+        a = approx[self.interior]
+        b = (self.ref("full", rough))[self.interior]
+        rel = np.linalg.norm(a - b) / np.linalg.norm(b)
+        mre = np.mean(np.abs(a - b) / (np.abs(b) + 1e-3 * np.mean(b)))
+        return 100 * float(rel), 100 * float(mre)
+
+    def rungs(self, tables, rough):
+        e = self.e(rough)[:, None]
+        plain = e * self.mix("full")(np.full(self.mu.shape, rough), self.refl)
+        fit = e * lookup_mix.predict(
+            self.mix("full"), self.normals, self.refl, self.mu, rough, tables["full"]
+        )
+        res_plain = e * self.mix("residual")(np.full(self.mu.shape, rough), self.refl)
+        res_fit = e * lookup_mix.predict(
+            self.mix("residual"), self.normals, self.refl, self.mu, rough, tables["residual"]
+        )
+        lit = self.lights_part(rough)
+        return {
+            "plain": self.metrics(plain, rough),
+            "fit2": self.metrics(fit, rough),
+            "lights+plain": self.metrics(lit + res_plain, rough),
+            "lights+fit2": self.metrics(lit + res_fit, rough),
+        }
+
+
+def fit_tables(scenes):
+    tables = {}
+    report = {}
+    for which in lookup_mix.NAMES:
+        table = lookup_mix.mirror_table()
+        for i, rough in enumerate(lookup_mix.ROUGH_NODES):
+            if rough == 0.0:
+                continue  # a mirror: the plain lookup is exact
+            cases = [s.case(which, rough) for s in scenes]
+            keys, w, rss, yy = lookup_mix.fit_row(cases, rough)
+            table["keys"][i], table["weights"][i] = keys, w
+            report[f"{which} {rough:.1f}"] = {
+                "keys": keys.tolist(),
+                "relative_rms": float(np.sqrt(rss / yy)),
+            }
+            print(
+                f"  {which} rough {rough:.1f}: keys {keys.tolist()} rel {np.sqrt(rss / yy):.4f}",
+                file=sys.stderr,
+                flush=True,
+            )
+        tables[which] = table
+    return tables, report
+
+
+def widen_sweep(scenes, roughs=(0.1, 0.2, 0.3)):
+    """relL2 of lights + plain-free residual (the exact residual reference) per widening."""
+    rows = []
+    for widen in WIDEN_SWEEP:
+        errs = []
+        for rough in roughs:
+            for s in scenes:
+                approx = s.lights_part(rough, widen) + s.ref("residual", rough)
+                errs.append(s.metrics(approx, rough)[0])
+        rows.append((widen, float(np.median(errs)), float(np.max(errs))))
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=os.path.join(ROOT, "luts", lookup_mix.FILE))
+    ap.add_argument("--size", type=int, default=SIZE)
+    ap.add_argument(
+        "--eval-only", action="store_true", help="measure the shipped tables, fit nothing"
+    )
+    args = ap.parse_args()
+    t0 = time.time()
+    if args.eval_only:
+        evaluate(lookup_mix.load(path=args.out), args.size)
+        return
+    train = [Scene(n, args.size) for n in TRAIN]
+    print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+    sweep = widen_sweep(train)
+    print(
+        "\nLight widening alpha'^2 = alpha^2 + WIDEN sigma^2 (lights + exact residual, "
+        "sigma = the light's spread, rough 0.1-0.3, training HDRIs): relL2 median / max"
+    )
+    for widen, med, mx in sweep:
+        print(f"  WIDEN {widen:g}: {med:.2f}% / {mx:.2f}%", flush=True)
+    tables, report = fit_tables(train)
+    meta = {
+        "command": "nice .venv/bin/python tools/fit_lookup_mix.py",
+        "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
+        "train_hdris": list(TRAIN),
+        "test_hdris": list(TEST),
+        "probe_size": args.size,
+        "lights": {"max": LIGHTS_MAX, "k": LIGHTS_K},
+        "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
+        "fit_report": report,
+        "widen_sweep": sweep,
+    }
+    lookup_mix.save(tables, args.out, meta)
+    print(f"wrote {args.out} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+    evaluate(tables, args.size)
+
+
+def evaluate(tables, size):
+    """Print the held-out table (TEST HDRIs) of every rung."""
+    print(f"\nWIDEN = {light_shading.WIDEN}")
+    print("\nSingle scatter, held-out HDRIs, relL2 / MRE (%), baked levels:\n")
+    names = ("plain", "fit2", "lights+plain", "lights+fit2")
+    print("| HDRI | rough | " + " | ".join(names) + " |")
+    print("|---|---:|" + "---:|" * len(names))
+    summary = {}
+    for name in TEST:
+        s = Scene(name, size)
+        for rough in EVAL_ROUGH:
+            row = s.rungs(tables, rough)
+            for k, v in row.items():
+                summary.setdefault((k, rough), []).append(v)
+            cells = " | ".join(f"{row[k][0]:.1f} / {row[k][1]:.1f}" for k in names)
+            print(f"| {name} | {rough:g} | {cells} |", flush=True)
+    print("\n| rough | " + " | ".join(f"{k} median" for k in names) + " |")
+    print("|---:|" + "---:|" * len(names))
+    for rough in EVAL_ROUGH:
+        cells = []
+        for k in names:
+            v = np.array(summary[(k, rough)])
+            cells.append(f"{np.median(v[:, 0]):.1f} / {np.median(v[:, 1]):.1f}")
+        print(f"| {rough:g} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
