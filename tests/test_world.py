@@ -194,14 +194,15 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
     _imageworks_material(bpy, "gold", (0, 0, 0), (1, 0.78, 0.34), (0.98, 0.86, 0.58), 0.4)
     out = bake_world.bake_world(bpy.context.scene, connect=False)
     assert out["plan"]["diffuse_rough_keep"] == []  # all metal: no diffuse term
-    # only rough 0.375 and 0.5 are computed (specular levels 3, 4; M levels 2, 3), no Q
+    # only the levels around rough 0.4 are computed (Blender's float32 0.4 lies just above the
+    # 0.4 specular level, so 0.5 is kept too; M levels 0.375 and 0.5), no Q
     assert out["baked"] == [
-        "specular rough 0.375",
+        "specular rough 0.4",
         "specular rough 0.5",
         "M rough 0.375",
         "M rough 0.5",
     ]
-    assert out["layout"]["specular_rough"] == [0.375, 0.5]
+    assert out["layout"]["specular_rough"] == [0.4, 0.5]
     assert out["layout"]["diffuse_baked"] is False
     # no diffuse term: no env:Q image, and the layout says so (issue 5: the node group is
     # then built without its Q branch, tests/test_world_pruned_group.py)

@@ -3,14 +3,26 @@
 For a few typical scenes (lists of material inputs) on forest.exr: the plan, the bake seconds
 (best of 5 runs, --quick: 1; CPU and wall seconds) and the bytes of the baked terms as float32
 RGB arrays (EnvBake) and as stored: the float32 RGBA Blender images the world bake creates
-(scene_needs.node_arrays: specular atlas + directory, M atlas, Q atlas or its stand-in),
+(scene_needs.node_arrays: specular atlas + directory, M atlas, Q atlas when Q is baked),
 against the full bake.
+
+Then the node group those bakes connect (issue 5: "a material's node tree leaves out branches
+it does not need"): for the all-metal scene (no diffuse term), the group with the Q branch (as
+before: full group + a zero one-tile Q stand-in) and without it (specs.imageworks_graph on the
+layout without Q): nodes (the group's own, and inlined with its sub-groups), texture taps,
+images and stored bytes. Unless --quick (needs bpy): the probe sphere (scene.py) with a
+gold-like metal (albedo 0) rendered by each group, Eevee and Cycles, same process: the first
+render (Eevee: includes the shader compile; after a warm-up render with a plain material, so
+the engine's one-time start is charged to neither), the median of the next renders, and the
+largest pixel difference between the two groups (IWIBL_BENCH_REVERSE=1 measures them in the
+other order).
 """
 
 from __future__ import annotations
 
 import glob
 import os
+import statistics
 import time
 
 from ..core import scene_needs as sn
@@ -51,11 +63,152 @@ def _blender_bytes(result):
     return sum(a.nbytes for a in arrays.values())
 
 
+#: The all-metal scene measured for the node group, and the material rendered with it.
+GROUP_SCENE = "all metal, rough 0.5-0.7"
+PROBE = {
+    "Base Color": (0.0, 0.0, 0.0),
+    "Reflectivity": (1.0, 0.78, 0.34),
+    "Edge Tint": (0.98, 0.86, 0.58),
+    "Roughness": 0.6,
+}
+PROBE_SIZE = 128
+RENDERS = 5
+
+
+def _groups(result):
+    """{label: (graph, env arrays)} of the group with and without the Q branch for a bake."""
+    from ..blender import specs
+    from ..core import node_images
+
+    _, shapes = node_images.lut_images()
+    out = {}
+    for label, stand_in in (("with Q branch", True), ("without", False)):
+        arrays, layout, _ = sn.node_arrays(result, q_stand_in=stand_in)
+        out[label] = (specs.imageworks_graph({**layout, "lut": shapes}), arrays)
+    return out
+
+
+def _sizes(graph):
+    """(own nodes, nodes with the sub-groups inlined, texture taps, image keys) of a graph."""
+    groups = graph.all_groups()
+
+    def expand(g):
+        nodes = taps = 0
+        for node in g.nodes:
+            if node.kind == "group":
+                n, t = expand(groups[node.group])
+                nodes, taps = nodes + n, taps + t
+            else:
+                nodes += 1
+                taps += node.kind in ("teximage", "texenv")
+        return nodes, taps
+
+    keys = {n.props["image"] for g in groups.values() for n in g.nodes if "image" in n.props}
+    return (len(graph.nodes), *expand(graph), sorted(keys))
+
+
+def _group_sizes(groups):
+    print(f"\nnode group for {GROUP_SCENE!r} (no diffuse term):")
+    print(
+        f"{'group':14s} {'own nodes':>9s} {'inlined':>8s} {'tex taps':>8s} {'images':>6s} "
+        f"{'env bytes':>10s}  env images"
+    )
+    sizes = {}
+    for label, (graph, arrays) in groups.items():
+        own, inlined, taps, keys = _sizes(graph)
+        nbytes = sum(a.nbytes for a in arrays.values())
+        sizes[label] = (own, inlined, taps, len(keys), nbytes)
+        env = ", ".join(k for k in keys if k.startswith("env:"))
+        print(f"{label:14s} {own:9d} {inlined:8d} {taps:8d} {len(keys):6d} {nbytes:10d}  {env}")
+    (o0, i0, t0, k0, b0), (o1, i1, t1, k1, b1) = sizes.values()
+    print(
+        f"{'saved':14s} {o0 - o1:9d} {i0 - i1:8d} {t0 - t1:8d} {k0 - k1:6d} {b0 - b1:10d}  "
+        f"({1 - i1 / i0:.1%} of the inlined nodes, {b0 - b1} bytes = {(b0 - b1) / 2**10:.0f} KiB)"
+    )
+
+
+def _renders(groups, hdri, progress):
+    """Eevee and Cycles: (engine, label, first s, median s, pixels) per group."""
+    import os
+    import tempfile
+
+    os.environ.setdefault("MESA_SHADER_CACHE_DISABLE", "true")  # time the compile every run
+    import bpy
+
+    from ..blender import images as bl_images
+    from ..blender import nodes, probe, scene
+    from ..core import exr, node_images
+
+    luts, _ = node_images.lut_images()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "frame.exr")
+        for engine in ("eevee", "cycles"):
+            _warm_up(engine, hdri, path, progress)
+            order = list(groups.items())
+            if os.environ.get("IWIBL_BENCH_REVERSE"):  # to check the order does not matter
+                order.reverse()
+            for label, (graph, arrays) in order:
+                sc = scene.reset()
+                imgs = bl_images.images_from_arrays({**luts, **arrays})
+                mat = probe.material_with_group(nodes.build(graph, imgs), PROBE)
+                scene.add_sphere(sc, mat)
+                scene.add_camera(sc)
+                scene.set_world(sc, bpy.data.images.load(hdri))
+                scene.configure_render(sc, PROBE_SIZE, engine, 1)
+                progress(f"{engine}, group {label}: first render")
+                times = []
+                for _ in range(1 + RENDERS):
+                    t0 = time.perf_counter()
+                    scene.render(sc, path)
+                    times.append(time.perf_counter() - t0)
+                pixels = exr.read_exr(path)
+                rows.append((engine, label, times[0], statistics.median(times[1:]), pixels))
+    return rows
+
+
+def _warm_up(engine, hdri, path, progress):
+    """One render of the probe with a plain Principled material: the engine's one-time start
+    (Eevee's own shaders, the world) is then not charged to the first group measured."""
+    import bpy
+
+    from ..blender import scene
+
+    sc = scene.reset()
+    scene.add_sphere(sc, bpy.data.materials.new("IW warm-up"))
+    scene.add_camera(sc)
+    scene.set_world(sc, bpy.data.images.load(hdri))
+    scene.configure_render(sc, PROBE_SIZE, engine, 1)
+    progress(f"{engine}: warm-up render")
+    scene.render(sc, path)
+
+
+def _print_renders(rows):
+    print(
+        f"\nprobe sphere {PROBE_SIZE} px, 1 sample, gold-like metal (albedo 0) rough "
+        f"{PROBE['Roughness']}; first render (Eevee: with the shader compile), median of the next "
+        f"{RENDERS}; wall seconds on a shared machine"
+    )
+    print(f"{'engine':7s} {'group':14s} {'first s':>8s} {'median s':>8s}")
+    by_engine = {}
+    for engine, label, first, mean, px in rows:
+        print(f"{engine:7s} {label:14s} {first:8.2f} {mean:8.3f}")
+        by_engine.setdefault(engine, {})[label] = (first, mean, px)
+    for engine, got in by_engine.items():
+        (f0, m0, p0), (f1, m1, p1) = got["with Q branch"], got["without"]
+        diff = float(abs(p0.astype("float64") - p1).max())
+        top = float(abs(p0).max())
+        print(
+            f"{engine:7s} saved: first {f0 - f1:+.2f} s ({1 - f1 / f0:.0%}), next {m0 - m1:+.3f} s "
+            f"({1 - m1 / m0:.0%}); max |pixel difference| {diff:.2e} (pixels up to {top:.3g})"
+        )
+
+
 def run(args, progress):
     path = _forest()
     image, _ = hdri.prepare(path, bake.EnvConfig().max_width)
     repeat = 1 if args.quick else 5
-    rows, full = [], None
+    rows, full, results = [], None, {}
     for name, mats in SCENES.items():
         plan = sn.plan_bake(mats)
         cfg = plan.config()
@@ -76,6 +229,7 @@ def run(args, progress):
             plan,
         )
         rows.append(row)
+        results[name] = result
         full = full or row
     print(
         f"forest.exr ({image.shape[1]}x{image.shape[0]} working), best of {repeat} runs; "
@@ -92,4 +246,8 @@ def run(args, progress):
             f"{name:34s} {n:6d} {t:8.3f} {saved_t:8.3f} {wall:7.3f} {nb / 2**20:8.2f} "
             f"{rgba / 2**20:10.2f} {saved_b:6.1%}  {plan.summary()}"
         )
+    groups = _groups(results[GROUP_SCENE])
+    _group_sizes(groups)
+    if not args.quick:
+        _print_renders(_renders(groups, path, progress))
     return 0
