@@ -181,40 +181,50 @@ TERMS = ("single", "multiple", "diffuse")
 #: "reflection" = rung 1, the mirror direction R of the talk / Karis 2013; "dominant" = rung 2,
 #: Frostbite's dominant direction normalize(lerp(n, R, s (sqrt s + alpha))), s = 1 - alpha
 #: (Lagarde & de Rousiers 2014 listing 22; Eevee, Filament), faded in with roughness; "fitted" =
-#: rung 4, two lookups on the n..R arc with widths and weights per (mu_o, rough) fitted offline
+#: rung 4, two lookups on the n..R arc with widths and weights per (mu_o, rough row) fitted offline
 #: against the exact lobe (addon/core/lookup_mix.py, table "lut:mix_full"); "lights" = rung 5,
 #: the bake's extracted lights shaded with the exact BRDF (.IW Light) plus the residual's levels
 #: read by its own fitted pair ("lut:mix_residual"; the layout must come from a bake with
 #: lights). Measured error and cost of each: docs/beyond_split_sum.md, docs/accuracy.md.
 LOOKUPS = ("dominant", "reflection", "fitted", "lights")
+#: The default rung (probe, world bakes): chosen on the speed/error front, docs/accuracy.md.
+DEFAULT_LOOKUP = "dominant"
 #: The dominant direction's lean fades in over rough [GATE_LO, GATE_LO + GATE_SPAN].
 GATE_LO = 0.3
 GATE_SPAN = 0.25
 
 
 def _fitted_pair(g, table, mu, rough, n, refl_dir, lay):
-    """sum_k w_k P(normalize(lerp(n, R, t_k)); clamp(s_k rough)) with (t_k, s_k, w_k) read
-    bilinearly at (mu_o, rough) from the mixture table (lookup_mix.table_image)."""
+    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu_o) P(normalize(lerp(n, R, t_ik));
+    clamp(s_ik rough)): the fitted mixtures of the two table rows around rough, each read at
+    its own row (linear in mu_o only) from "lut:<table>" (lookup_mix.table_image, predict)."""
     shape = lay["lut"][table]
-    n_mu = lay["lut"]["mix_n_mu"]
-    taps = channel.table_taps(g, mu, rough, shape, count_x=n_mu, width=shape[1])
-    total = None
-    for k in range(2):
-        tk = dict(taps)
-        if k:
-            shift = float(n_mu) / float(shape[1])
-            tk.update(U0=g.math("ADD", taps["U0"], shift), U1=g.math("ADD", taps["U1"], shift))
-        col = channel.bilinear(g, f"lut:{table}", tk, f"mix {k}")[0]
-        t, s, w = g.separate_color(col)
-        d = g.vmath(
-            "NORMALIZE",
-            g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
-            label=f"lookup {k} direction",
-        )
-        r_k = g.math("MULTIPLY", s, rough, clamp=True)
-        term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay), scale=w)
-        total = term if total is None else g.vmath("ADD", total, term)
-    return total
+    n_rows, n_mu = shape[0], lay["lut"]["mix_n_mu"]
+    t_row = g.math("MULTIPLY", rough, float(n_rows - 1))
+    r0 = g.math("MINIMUM", g.math("FLOOR", t_row), float(n_rows - 2))
+    frac = g.math("SUBTRACT", t_row, r0)
+    rows = []
+    for dr in (0.0, 1.0):
+        y = g.math("DIVIDE", g.math("ADD", r0, dr), float(n_rows - 1))
+        taps = channel.table_taps(g, mu, y, shape, count_x=n_mu, width=shape[1])
+        total = None
+        for k in range(2):
+            tk = dict(taps)
+            if k:
+                shift = float(n_mu) / float(shape[1])
+                tk.update(U0=g.math("ADD", taps["U0"], shift), U1=g.math("ADD", taps["U1"], shift))
+            col = channel.bilinear(g, f"lut:{table}", tk, f"mix {int(dr)}{k}")[0]
+            t, s, w = g.separate_color(col)
+            d = g.vmath(
+                "NORMALIZE",
+                g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
+                label=f"lookup {int(dr)}{k} direction",
+            )
+            r_k = g.math("MULTIPLY", s, rough, clamp=True)
+            term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay), scale=w)
+            total = term if total is None else g.vmath("ADD", total, term)
+        rows.append(total)
+    return g.mix(frac, rows[0], rows[1])
 
 
 def _lights(g, n, v, nv, rough, r_c, g_c, count):
@@ -246,9 +256,10 @@ def _lights(g, n, v, nv, rough, r_c, g_c, count):
     return total
 
 
-def build(layout=None, variant="improved", terms=TERMS, lookup="dominant"):
-    """The group for a bake layout; `terms` keeps a subset of the three lobes (for measurements:
-    e.g. single scatter only); `lookup` is one of LOOKUPS."""
+def build(layout=None, variant="improved", terms=TERMS, lookup=DEFAULT_LOOKUP):
+    """The group for a bake layout; `terms` keeps a subset of the three lobes, and the nodes
+    (and images) of the others are left out: a bake without the diffuse term (an all-metal
+    scene, issue 5) needs no Q branch and no layout["diffuse"]; `lookup` is one of LOOKUPS."""
     if lookup not in LOOKUPS:
         raise ValueError(f"unknown specular lookup {lookup!r}: use one of {LOOKUPS}")
     if variant not in ("improved", "conventional"):
@@ -407,55 +418,62 @@ def build(layout=None, variant="improved", terms=TERMS, lookup="dominant"):
             raise ValueError("lookup 'lights' needs a bake with extracted lights (layout 'lights')")
         single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, count))
 
-    uv = g.group(equirect_taps.build_uv(), Direction=n)
-    # Multiple scattering: M(n; rough), levels stacked in y.
-    m = dict(lay["multiple"])
-    m.update(atlas_width=m["width"], atlas_height=m["height"] * m["levels"])
-    m_base = _atlas_taps(g, uv, m)
-    l0, fm = _level(g, rough, m["rough0"], m["rough_step"], m["levels"])
-    m_cols = []
-    for dl in (0.0, 1.0):
-        lev = g.math("MINIMUM", g.math("ADD", l0, dl), float(m["levels"] - 1))
-        off_y = g.math("MULTIPLY", lev, float(m["height"]))
-        m_cols.append(_atlas(g, "env:M", m_base, m, 0.0, off_y))
-    m_val = g.mix(fm, m_cols[0], m_cols[1])
-    multiple = g.vmath("SCALE", g.vmath("MULTIPLY", f_ms, m_val), scale=g.math("SUBTRACT", 1.0, e))
-
-    # Diffuse: Q(n; rough, r). The atlas holds, per colour channel c, all (<= 4) reflectivity
-    # slices in one RGBA texel (node_images.q_atlas): one lookup per channel and roughness
-    # level, weighted by that channel's hat weights in r (its own reflectivity).
-    q = dict(lay["diffuse"])
-    q.update(atlas_width=q["width"] * 3, atlas_height=q["height"] * q["n_rough"])
-    q_base = _atlas_taps(g, uv, q)
-    q0, fq = _level(g, rough, q["rough0"], q["rough_step"], q["n_rough"])
-    offsets = []
-    for dl in (0.0, 1.0):
-        lev = g.math("MINIMUM", g.math("ADD", q0, dl), float(q["n_rough"] - 1))
-        offsets.append(g.math("MULTIPLY", lev, float(q["height"])))
-    s, o, top = 1.0 / q["r_step"], -q["r0"] / q["r_step"], float(q["n_r"] - 1)
-    q_chan = []
-    for c in range(3):
-        t = g.math("MULTIPLY_ADD", rs[c], s, o)
-        t = g.math("MINIMUM", g.math("MAXIMUM", t, 0.0), top)
-        tv = g.combine_xyz(t, t, t)
-        dist = g.vmath("ABSOLUTE", g.vmath("SUBTRACT", tv, (0.0, 1.0, 2.0)))
-        hat = g.vmath("MAXIMUM", g.vmath("SUBTRACT", (1.0, 1.0, 1.0), dist), (0.0,) * 3)
-        hat_a = g.math(
-            "MAXIMUM", g.math("SUBTRACT", 1.0, g.math("ABSOLUTE", g.math("SUBTRACT", t, 3.0))), 0.0
+    uv = g.group(equirect_taps.build_uv(), Direction=n) if set(terms) - {"single"} else None
+    multiple = diffuse = None
+    if "multiple" in terms:
+        # Multiple scattering: M(n; rough), levels stacked in y.
+        m = dict(lay["multiple"])
+        m.update(atlas_width=m["width"], atlas_height=m["height"] * m["levels"])
+        m_base = _atlas_taps(g, uv, m)
+        l0, fm = _level(g, rough, m["rough0"], m["rough_step"], m["levels"])
+        m_cols = []
+        for dl in (0.0, 1.0):
+            lev = g.math("MINIMUM", g.math("ADD", l0, dl), float(m["levels"] - 1))
+            off_y = g.math("MULTIPLY", lev, float(m["height"]))
+            m_cols.append(_atlas(g, "env:M", m_base, m, 0.0, off_y))
+        m_val = g.mix(fm, m_cols[0], m_cols[1])
+        multiple = g.vmath(
+            "SCALE", g.vmath("MULTIPLY", f_ms, m_val), scale=g.math("SUBTRACT", 1.0, e)
         )
-        vals = []
-        for off in offsets:
-            col, alpha = _atlas(g, "env:Q", q_base, q, float(c * q["width"]), off, alpha=True)
-            vals.append(g.math("MULTIPLY_ADD", alpha, hat_a, g.vmath("DOT_PRODUCT", col, hat)))
-        q_chan.append(g.math("MULTIPLY_ADD", fq, g.math("SUBTRACT", vals[1], vals[0]), vals[0]))
-    q_val = g.combine_color(*q_chan)
-    if variant == "improved":
-        one_minus_g = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), g_c)
-        weight = g.vmath("MULTIPLY", one_minus_g, g.vmath("SUBTRACT", (1.0, 1.0, 1.0), d0))
-        weight = g.vmath("MINIMUM", weight, headroom)
-    else:
-        weight = headroom
-    diffuse = g.vmath("MULTIPLY", g.vmath("MULTIPLY", rho, weight), q_val)
+
+    if "diffuse" in terms:  # the Q branch: only when the bake has a diffuse term
+        # Diffuse: Q(n; rough, r). The atlas holds, per colour channel c, all (<= 4) reflectivity
+        # slices in one RGBA texel (node_images.q_atlas): one lookup per channel and roughness
+        # level, weighted by that channel's hat weights in r (its own reflectivity).
+        q = dict(lay["diffuse"])
+        q.update(atlas_width=q["width"] * 3, atlas_height=q["height"] * q["n_rough"])
+        q_base = _atlas_taps(g, uv, q)
+        q0, fq = _level(g, rough, q["rough0"], q["rough_step"], q["n_rough"])
+        offsets = []
+        for dl in (0.0, 1.0):
+            lev = g.math("MINIMUM", g.math("ADD", q0, dl), float(q["n_rough"] - 1))
+            offsets.append(g.math("MULTIPLY", lev, float(q["height"])))
+        s, o, top = 1.0 / q["r_step"], -q["r0"] / q["r_step"], float(q["n_r"] - 1)
+        q_chan = []
+        for c in range(3):
+            t = g.math("MULTIPLY_ADD", rs[c], s, o)
+            t = g.math("MINIMUM", g.math("MAXIMUM", t, 0.0), top)
+            tv = g.combine_xyz(t, t, t)
+            dist = g.vmath("ABSOLUTE", g.vmath("SUBTRACT", tv, (0.0, 1.0, 2.0)))
+            hat = g.vmath("MAXIMUM", g.vmath("SUBTRACT", (1.0, 1.0, 1.0), dist), (0.0,) * 3)
+            hat_a = g.math(
+                "MAXIMUM",
+                g.math("SUBTRACT", 1.0, g.math("ABSOLUTE", g.math("SUBTRACT", t, 3.0))),
+                0.0,
+            )
+            vals = []
+            for off in offsets:
+                col, alpha = _atlas(g, "env:Q", q_base, q, float(c * q["width"]), off, alpha=True)
+                vals.append(g.math("MULTIPLY_ADD", alpha, hat_a, g.vmath("DOT_PRODUCT", col, hat)))
+            q_chan.append(g.math("MULTIPLY_ADD", fq, g.math("SUBTRACT", vals[1], vals[0]), vals[0]))
+        q_val = g.combine_color(*q_chan)
+        if variant == "improved":
+            one_minus_g = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), g_c)
+            weight = g.vmath("MULTIPLY", one_minus_g, g.vmath("SUBTRACT", (1.0, 1.0, 1.0), d0))
+            weight = g.vmath("MINIMUM", weight, headroom)
+        else:
+            weight = headroom
+        diffuse = g.vmath("MULTIPLY", g.vmath("MULTIPLY", rho, weight), q_val)
 
     parts = [p for t, p in zip(TERMS, (single, multiple, diffuse), strict=True) if t in terms]
     total = parts[0]

@@ -16,7 +16,7 @@ from ._spec import Graph
 NAME = ".IW Light"
 VERSION = 1
 #: = addon.core.light_shading.WIDEN and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
-WIDEN = 1.0
+WIDEN = 0.5
 MU_MIN = 1e-6
 ALPHA_MIN = 1e-3
 

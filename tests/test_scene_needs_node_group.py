@@ -92,11 +92,14 @@ def test_all_metal_group_has_no_diffuse_branch_and_needs_no_q_image(bakes):
     # the interface is the same: a rebuild with other terms keeps the instances' sockets
     assert [(s.name, s.kind) for s in pruned.inputs] == [(s.name, s.kind) for s in whole.inputs]
     assert [s.name for s in pruned.outputs] == [s.name for s in whole.outputs]
-    # the builder's own terms subset keeps the diffuse nodes dangling; pruning drops them all
-    lay = {**layout, "diffuse": dict(specs._NO_Q)}
-    unpruned = imageworks_ibl.build(lay, terms=("single", "multiple"))
-    assert "env:Q" in _image_keys(unpruned)
-    assert len(unpruned.nodes) - len(pruned.nodes) > 100
+    # the builder itself leaves the Q branch out of a terms subset (no layout["diffuse"]
+    # needed); prune() then only drops the few shared nodes the diffuse term alone used
+    lay = {k: v for k, v in layout.items() if k != "diffuse"}
+    direct = imageworks_ibl.build(lay, terms=("single", "multiple"))
+    assert "env:Q" not in _image_keys(direct)
+    whole_nodes = len(imageworks_ibl.build({**layout, "diffuse": dict(specs._NO_Q)}).nodes)
+    assert whole_nodes - len(direct.nodes) > 100
+    assert len(direct.nodes) - len(pruned.nodes) < 20
 
 
 def test_full_bake_group_is_the_builders_group_unchanged(bakes):

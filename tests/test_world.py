@@ -455,6 +455,7 @@ def test_material_renders_the_same_after_save_and_reopen(bl, tmp_path):
     src = _write_exr(tmp_path / "env.exr", _env_array(2))
     _image_world(bpy, src)
     out = bake_world.bake_world(bpy.context.scene)
+    assert "node_group" in out, out.get("node_group_error")
     group = bpy.data.node_groups[out["node_group"]]
     mat = bpy.data.materials.new("gold")
     tree = _tree(mat)
@@ -482,3 +483,26 @@ def test_material_renders_the_same_after_save_and_reopen(bl, tmp_path):
     bpy.ops.wm.open_mainfile(filepath=blend)
     after = _render_cycles(bpy, str(tmp_path / "after.exr"))
     np.testing.assert_allclose(after, before, rtol=1e-5, atol=1e-6)
+
+
+def test_quality_lights_bakes_lights_and_connects_the_light_rung(bl, tmp_path):
+    """World quality "Lights + Fitted": the bake extracts a compact sun, the connected group
+    shades it through .IW Light (rung 5); switching the quality back and rebaking connects the
+    one-lookup group again (the same group)."""
+    bpy, world, bake_world, datablocks = bl
+    env = _env_array() * 0.2
+    env[8, 20] = (400.0, 350.0, 300.0)  # a one-texel sun: a compact light
+    w, _ = _image_world(bpy, _write_exr(tmp_path / "sun.exr", env))
+    w.imageworks_ibl.quality = "LIGHTS"
+    out = bake_world.bake_world(bpy.context.scene)
+    assert out["layout"]["lookup"] == "lights" and out["layout"]["lights"] == bake_world.LIGHTS_MAX
+    lights = [im for im in bpy.data.images if "lights" in im.name]
+    assert lights, [im.name for im in bpy.data.images]
+    assert "node_group" in out, out.get("node_group_error")
+    group = bpy.data.node_groups[out["node_group"]]
+    subs = {n.node_tree.name for n in group.nodes if n.type == "GROUP"}
+    assert ".IW Light" in subs
+    w.imageworks_ibl.quality = "DOMINANT"
+    again = bake_world.bake_world(bpy.context.scene)
+    assert again["layout"]["lookup"] == "dominant" and again["node_group"] == group.name
+    assert ".IW Light" not in {n.node_tree.name for n in group.nodes if n.type == "GROUP"}

@@ -41,7 +41,7 @@ LIGHTS_MAX = 4
 LIGHTS_K = 10.0
 F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
 EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
-WIDEN_SWEEP = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
+WIDEN_SWEEP = (0.0, 0.5, 1.0, 2.0)
 
 
 def _path(name):
@@ -59,7 +59,10 @@ class Scene:
             self.lit = env_bake.bake_environment(
                 self.env, env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K)
             )
-        self.residual = lights.extract_lights(self.env, LIGHTS_K, LIGHTS_MAX).residual
+        cap = np.radians(env_bake.EnvConfig().lights_max_spread_deg)
+        self.residual = lights.extract_lights(
+            self.env, LIGHTS_K, LIGHTS_MAX, max_spread=cap
+        ).residual
         self.name = name
         self.normals, _, _, self.interior = pr.probe_pixels(size)
         _, _, self.mu = pr.local_frames(self.normals)

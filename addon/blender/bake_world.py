@@ -165,6 +165,25 @@ class _Progress:
             self.wm.progress_end()
 
 
+#: World quality (EnumProperty identifiers) -> node_groups/imageworks_ibl.LOOKUPS.
+QUALITY = {
+    "LIGHTS": "lights",
+    "FITTED": "fitted",
+    "DOMINANT": "dominant",
+    "REFLECTION": "reflection",
+}
+#: Lights extracted for the "lights" rung (BEYOND_SPLIT_SUM.md: up to 4 regions).
+LIGHTS_MAX = 4
+
+
+def quality_lookup(settings):
+    """The node-group lookup of a world's quality setting (None: the default rung)."""
+    from .specs import package
+
+    q = getattr(settings, "quality", None) if settings is not None else None
+    return QUALITY.get(q, package().imageworks_ibl.DEFAULT_LOOKUP)
+
+
 def _settings(world):
     s = getattr(world, PROP_NAME, None)
     return None if world.library is not None else s
@@ -187,6 +206,7 @@ class BakeJob:
     result: object = None
     t_bake: float = 0.0
     error: BaseException | None = None
+    lookup: str | None = None
 
     @property
     def steps(self):
@@ -243,7 +263,10 @@ def prepare(scene, world=None, storage=None, render_size=None, samples=None, pro
         progress(source.describe())
         progress("plan: " + plan.summary())
     cfg = plan.config(scene_needs.DEFAULT)
-    return BakeJob(world, world.name_full, storage, plan, cfg, radiance, source, t0)
+    lookup = quality_lookup(settings)
+    if lookup == "lights":
+        cfg = dataclasses.replace(cfg, lights_max=LIGHTS_MAX)
+    return BakeJob(world, world.name_full, storage, plan, cfg, radiance, source, t0, lookup=lookup)
 
 
 def compute(job, progress=None):
@@ -265,6 +288,7 @@ def apply(job):
     new_images = []
     try:
         arrays, layout, baked = env_arrays(job.result, job.plan)
+        layout["lookup"] = job.lookup or quality_lookup(None)
         bake_id = f"{int(time.time() * 1000) % 10**10:010d}"
         checksum = exr.array_sha256(job.radiance)
         keys = list(arrays)
@@ -460,6 +484,23 @@ class IMAGEWORKS_IBL_WorldSettings(bpy.types.PropertyGroup):
         min=1,
         max=4096,
     )
+    quality: EnumProperty(
+        name="Quality",
+        description="How the single-scatter lobe reads the baked environment (issue 4's "
+        "quality ladder; error and cost of each: docs/accuracy.md)",
+        items=(
+            (
+                "LIGHTS",
+                "Lights + Fitted",
+                "Compact bright regions (suns, lamps) as lights shaded with the exact BRDF, "
+                "the rest by two fitted lookups: most accurate, about 1.5x the cost",
+            ),
+            ("FITTED", "Fitted Lookups", "Two lookups per pixel fitted to the exact lobe"),
+            ("DOMINANT", "Dominant Direction", "One lookup along Frostbite's dominant direction"),
+            ("REFLECTION", "Split Sum (talk)", "One lookup along the mirror direction"),
+        ),
+        default="DOMINANT",
+    )
     update_node_group: BoolProperty(
         name="Update Node Group",
         description="Point the Imageworks IBL node group at this bake (build it if absent)",
@@ -583,6 +624,7 @@ class IMAGEWORKS_IBL_PT_world(bpy.types.Panel):
         if settings is not None:
             col = layout.column()
             col.enabled = world.library is None
+            col.prop(settings, "quality")
             col.prop(settings, "storage")
             col.prop(settings, "render_width")
             col.prop(settings, "render_samples")

@@ -86,9 +86,14 @@ def prune(graph):
 def imageworks_graph(layout, variant="improved"):
     """The `Imageworks IBL` spec for a world bake's layout (with "lut" shapes): only the terms
     the layout has images for (layout_terms), the others' branches pruned. A bake without the
-    diffuse term gives a group with no Q lookup and no env:Q image node."""
+    diffuse term gives a group with no Q lookup and no env:Q image node. The quality rung is
+    layout["lookup"] (bake_world stores the world's choice; older layouts: the default)."""
     terms = layout_terms(layout)
     lay = dict(layout)
     if "diffuse" not in terms:
         lay["diffuse"] = dict(_NO_Q)
-    return prune(package().imageworks_ibl.build(lay, variant=variant, terms=terms))
+    ibl = package().imageworks_ibl
+    lookup = lay.get("lookup") or ibl.DEFAULT_LOOKUP
+    if lookup == "lights" and not lay.get("lights"):
+        lookup = ibl.DEFAULT_LOOKUP if ibl.DEFAULT_LOOKUP != "lights" else "fitted"
+    return prune(ibl.build(lay, variant=variant, terms=terms, lookup=lookup))

@@ -1,10 +1,11 @@
 """bench nodegroup: size of the node group, and Eevee frame time against Eevee's Metallic BSDF.
 
-Always (bpy-free): nodes per group (sub-groups counted once and per instance), texture taps and
-images per material. Unless --quick (needs bpy): the standard probe (scene.py) rendered in
-Eevee with the node group and with Eevee's own Metallic BSDF (Physical Conductor, the same
-gold-like (n, k) from Gulbrandsen's mapping), same resolution and samples, same process and
-HDRI; first-render time (includes the shader compile) and the mean of the next renders.
+Always (bpy-free), for every lookup of the quality ladder: nodes per group (sub-groups counted
+once and per instance), texture taps and images per material. Unless --quick (needs bpy): the
+standard probe (scene.py) rendered in Eevee with the node group (every rung) and with Eevee's
+own Metallic BSDF (Physical Conductor, the same gold-like (n, k) from Gulbrandsen's mapping),
+same resolution and samples, same process and HDRI; first-render time (includes the shader
+compile) and the mean of the next renders.
 """
 
 from __future__ import annotations
@@ -79,11 +80,18 @@ def run(args, progress):
 
     from ..blender.specs import package
 
-    graph = package().imageworks_ibl.build()
-    print("node group size (default layout): group, own nodes, nodes when inlined, texture taps")
-    for name, (own, total, taps) in _counts(graph).items():
-        print(f"  {name:20s} {own:5d} {total:6d} {taps:4d}")
-    print(f"images per material: {len(_images(graph))}")
+    ibl = package().imageworks_ibl
+    for lookup in ibl.LOOKUPS:
+        layout = ibl.default_layout()
+        layout["lights"] = 4
+        graph = ibl.build(layout, lookup=lookup)
+        print(
+            f"node group size (default layout, lookup {lookup}): group, own nodes, "
+            "nodes when inlined, texture taps"
+        )
+        for name, (own, total, taps) in _counts(graph).items():
+            print(f"  {name:20s} {own:5d} {total:6d} {taps:4d}")
+        print(f"images per material: {len(_images(graph))}")
     if args.quick:
         return 0
     import os
@@ -97,16 +105,19 @@ def run(args, progress):
     env_bake = importlib.import_module("..core.env.bake", __package__)
     progress(f"baking {hdri[0]}")
     bake = env_bake.bake_environment(hdri[0])
+    lit = env_bake.bake_environment(hdri[0], env_bake.EnvConfig(lights_max=probe.LIGHTS_MAX))
     params = dict(GOLD, Roughness=0.3, **{"Base Color": (0.0, 0.0, 0.0)})
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "frame.exr")
-        for label in ("Metallic BSDF", "Imageworks IBL"):
+        for label in ("Metallic BSDF",) + tuple(f"IW {lk}" for lk in ibl.LOOKUPS):
             sc = scene.reset()
             if label == "Metallic BSDF":
                 mat = _metallic_material(params)
             else:
-                group, *_ = probe.group_for_bake(bake)
+                lookup = label[3:]
+                src = lit if lookup == "lights" else bake
+                group, *_ = probe.group_for_bake(src, lookup=lookup)
                 mat = probe.material_with_group(group, params)
             scene.add_sphere(sc, mat)
             scene.add_camera(sc)
@@ -117,8 +128,8 @@ def run(args, progress):
             rest = _timed_renders(sc, path, RENDERS)
             rows.append((label, first, float(np.mean(rest)), float(np.min(rest))))
     print(f"Eevee probe {SIZE} px, 1 sample, {HDRI}, gold-like rough 0.3 ({RENDERS} renders)")
-    print(f"{'material':16s} {'first s':>8s} {'mean s':>8s} {'min s':>8s}")
+    print(f"{'material':16s} {'first s':>8s} {'mean s':>8s} {'min s':>8s} {'ratio':>6s}")
     for label, first, mean, best in rows:
-        print(f"{label:16s} {first:8.2f} {mean:8.3f} {best:8.3f}")
-    print(f"frame-time ratio (node group / Metallic BSDF, mean): {rows[1][2] / rows[0][2]:.2f}")
+        print(f"{label:16s} {first:8.2f} {mean:8.3f} {best:8.3f} {mean / rows[0][2]:6.2f}")
+    print("ratio: mean frame time / the Metallic BSDF's; first - mean ~ the shader compile")
     return 0

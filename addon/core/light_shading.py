@@ -27,7 +27,7 @@ from . import ggx
 from .fresnel import fresnel_artistic
 
 #: alpha_j^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/fit_lookup_mix.py prints the sweep).
-WIDEN = 1.0
+WIDEN = 0.5
 #: Texels per light in the node image.
 TEXELS_PER_LIGHT = 2
 

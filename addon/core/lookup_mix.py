@@ -10,12 +10,13 @@ R):
 with P the baked levels (linear in roughness between levels, as the node group reads them).
 Per roughness row rough_i (ROUGH_NODES) the two lookups (t_k, s_k) are chosen from CANDIDATES
 by greedy forward selection and their weights are piecewise linear in mu_o (hat functions on
-MU_NODES), all non-negative, fitted by least squares against the exact model
+MU_NODES), non-negative and summing to 1 at every mu node (so a constant environment gives
+exactly E_F: the white furnace holds), fitted by least squares against the exact model
 (probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F carries the
 material) on the probe under a set of training HDRIs, every pixel weighted so that both the
 relative L2 and the per-pixel relative error count (fit_weights; tools/fit_lookup_mix.py).
-Between rows, t, s and w interpolate linearly in rough; between mu
-nodes, w interpolates linearly: the node group's bilinear table read, mirrored by predict().
+Between rows the two rows' whole mixtures are blended linearly in rough (4 lookups); between
+mu nodes the weights interpolate linearly: what the node group reads, mirrored by predict().
 
 Two tables ship (luts/lookup_mix.json): "full" fitted on the whole environment (rung 4) and
 "residual" fitted on the light-extracted residual (rung 5, with the lights shaded exactly by
@@ -84,28 +85,34 @@ def table_image(table):
     return out
 
 
-def params_at(table, mu, rough):
-    """(t, s, w) of each lookup at each point, each (P, K), bilinear as the node group reads."""
-    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
-    hr = hat(rough, table["rough"])  # (P, R)
-    hm = hat(mu, table["mu"])  # (P, M)
-    t = hr @ keys[:, :, 0]
-    s = hr @ keys[:, :, 1]
-    wk = np.einsum("pr,pm,rmk->pk", hr, hm, w)
-    return t, s, wk
+def rows_at(table, rough):
+    """(i0, f): the two table rows around each roughness (i0 and i0 + 1) and the blend."""
+    n = len(table["rough"])
+    t = np.clip(np.asarray(rough, np.float64), 0.0, 1.0) * (n - 1)
+    i0 = np.minimum(np.floor(t), n - 2).astype(np.int64)
+    return i0, t - i0
 
 
 def predict(level_mix, normals, refl, mu, rough, table):
-    """sum_k w_k P(d_k; clamp(s_k rough)): (P, 3). level_mix(rough (P,), directions (P, 3))
-    samples the prefiltered levels (e.g. split_model.level_mix over a bake)."""
+    """(1 - f) M_i0 + f M_i0+1: the mixtures of the two rows around each pixel's roughness,
+    M_i = sum_k w_ik(mu) P(d_ik; clamp(s_ik rough)), blended linearly in rough (each row's
+    lookups keep their own directions and widths: interpolating t and s between rows that
+    chose different lookups would make lookups nobody fitted). (P, 3).
+    level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels."""
     rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
-    t, s, w = params_at(table, mu, rough)
+    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    i0, f = rows_at(table, rough)
+    hm = hat(mu, table["mu"])  # (P, M)
     out = np.zeros(normals.shape)
-    for k in range(K):
-        if not np.any(w[:, k] != 0.0):
-            continue
-        d = lerp_dirs(normals, refl, t[:, k])
-        out += w[:, k, None] * level_mix(np.clip(s[:, k] * rough, 0.0, 1.0), d)
+    for dr, share in ((0, 1.0 - f), (1, f)):
+        row = i0 + dr
+        for k in range(K):
+            wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
+            if not np.any(wk != 0.0):
+                continue
+            d = lerp_dirs(normals, refl, keys[row, k, 0])
+            x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)
+            out += wk[:, None] * level_mix(x, d)
     return out
 
 
@@ -136,6 +143,25 @@ def _system(cases, cols_of):
     return g, rhs, yy
 
 
+#: Penalty weight (relative to the Gram matrix's mean diagonal) of sum_k w_k(mu_j) = 1.
+SUM_PENALTY = 1e6
+
+
+def _solve_sum_to_one(g, rhs, n_keys):
+    """Non-negative weights x (n_keys n_mu,) minimising the quadratic form, with the weights of
+    every mu node summing to 1 (a stiff penalty, then an exact renormalisation): the mixture
+    only redistributes the lobe, E_F keeps the energy, so a constant environment (the white
+    furnace) gives exactly E_F."""
+    n_mu = len(MU_NODES)
+    c = np.tile(np.eye(n_mu), (1, n_keys))  # (n_mu, n_keys n_mu): rows sum the weights of node j
+    lam = SUM_PENALTY * max(float(np.mean(np.diag(g))), 1e-300)
+    x = nnls_gram(g + lam * c.T @ c + 1e-12 * np.eye(g.shape[0]), rhs + lam * c.sum(0))
+    w = x.reshape(n_keys, n_mu)
+    total = w.sum(0)
+    w = np.where(total > 0, w / np.where(total > 0, total, 1.0), 1.0 / n_keys)
+    return w.ravel()
+
+
 def fit_row(cases, rough):
     """Two lookups for one roughness row, greedy over candidates(); weights hat-linear in mu.
 
@@ -164,18 +190,39 @@ def fit_row(cases, rough):
                 continue
             keys = chosen + [key]
             g, rhs, yy = _system(cases, lambda c, ks=keys: np.hstack([block(c, q) for q in ks]))
-            x = nnls_gram(g + 1e-12 * np.eye(g.shape[0]), rhs)
+            x = _solve_sum_to_one(g, rhs, len(keys))
             rss = yy - 2 * x @ rhs + x @ g @ x
             if best is None or rss < best[0]:
                 best = (rss, key, x, yy)
         chosen.append(best[1])
     rss, _, x, yy = best
-    w = x.reshape(K, len(MU_NODES)).T
+    w = fill_uncovered(x.reshape(K, len(MU_NODES)).T, covered_nodes(cases))
     # Order (t, s) lexicographically, so neighbouring rows that chose the same keys pair them
     # the same way (the node group interpolates t, s and w between rows).
     order = sorted(range(K), key=lambda i: chosen[i])
     keys = np.array(chosen, np.float64)[order]
     return keys, w[:, order], float(rss), float(yy)
+
+
+def covered_nodes(cases):
+    """(n_mu,) bool: mu nodes whose hat function meets some fitted pixel."""
+    cover = np.zeros(len(MU_NODES), bool)
+    for case in cases:
+        cover |= hat(case.mu[case.interior], MU_NODES).max(0) > 0.0
+    return cover
+
+
+def fill_uncovered(w, covered):
+    """Weights (n_mu, K) at mu nodes no pixel constrained (the probe never sees mu_o below
+    ~0.4: its outer ring is left out) take the nearest covered node's weights: constant
+    extrapolation, so grazing angles keep the nearest fitted lobe and its energy."""
+    w = np.array(w, np.float64)
+    idx = np.nonzero(covered)[0]
+    if idx.size == 0:
+        return w
+    for j in np.nonzero(~covered)[0]:
+        w[j] = w[idx[np.argmin(np.abs(idx - j))]]
+    return w
 
 
 def save(tables, path, meta):

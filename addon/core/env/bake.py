@@ -66,6 +66,11 @@ class EnvConfig:
     #: baked from the clamped residual; M and Q always see the whole environment. 0: off.
     lights_max: int = 0
     lights_k: float = 10.0
+    #: Only regions whose power spread is at most this (degrees) become lights; wider ones
+    #: stay in the residual, whose levels are exact (measured: lights + the exact residual at
+    #: rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2 2.0 / 0.6 / 0.1% with 1 degree,
+    #: 10.1 / 1.1 / 0.3% without a limit: docs/beyond_split_sum.md).
+    lights_max_spread_deg: float = 1.0
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -212,7 +217,9 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     pyr = hdri_mod.pyramid(residual)
     spec_image, spec_pyr, spec_bright, extracted = image, pyr, lights, None
     if cfg.lights_max > 0:
-        ext = lights_mod.extract_lights(image, cfg.lights_k, cfg.lights_max)
+        ext = lights_mod.extract_lights(
+            image, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_max_spread_deg)
+        )
         extracted = light_shading.lights_array(ext.lights, cfg.lights_max)
         spec_image = ext.residual
         spec_res, spec_bright = bright_mod.split(spec_image, cfg.bright_tau, cfg.bright_max)

@@ -171,8 +171,12 @@ def label_regions(mask):
     return labels, 0
 
 
-def extract_lights(image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kept"):
-    """Lights and residual of an equirect HDRI (H, W, 3), row 0 = top; see the module docstring."""
+def extract_lights(
+    image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kept", max_spread=None
+):
+    """Lights and residual of an equirect HDRI (H, W, 3), row 0 = top; see the module docstring.
+    max_spread (radians): only regions whose power spread (Light.spread) is at most this can
+    become lights; wider ones stay in the residual (with clamp="kept")."""
     img, n_bad = _check(image)
     if not k > 0:
         raise ValueError(f"threshold factor k must be > 0, got {k}")
@@ -202,13 +206,17 @@ def extract_lights(image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kep
         count = np.bincount(lab, minlength=n)
         peak = np.zeros(n)
         np.maximum.at(peak, lab, lum[mask])
-        order = np.argsort(-(power @ LUMA), kind="stable")
-        keep = order[: max(max_lights, 0)]
         weight = np.bincount(lab, ylum, n)
+        norms = np.linalg.norm(centroid, axis=1)
+        mean_cos = np.where(weight > 0, np.minimum(norms / np.where(weight > 0, weight, 1), 1), 1)
+        spread = np.sqrt(2.0 * (1.0 - mean_cos))
+        order = np.argsort(-(power @ LUMA), kind="stable")
+        if max_spread is not None:
+            order = order[spread[order] <= max_spread]  # wide regions stay in the residual
+        keep = order[: max(max_lights, 0)]
         for r in keep:
             c = centroid[r]
-            norm = np.linalg.norm(c)
-            mean_cos = min(norm / weight[r], 1.0) if weight[r] > 0 else 1.0
+            norm = norms[r]
             lights.append(
                 Light(
                     direction=c / norm if norm > 0 else c,
@@ -216,7 +224,7 @@ def extract_lights(image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kep
                     power=power[r].copy(),
                     n_texels=int(count[r]),
                     peak_luminance=float(peak[r]),
-                    spread=float(np.sqrt(2.0 * (1.0 - mean_cos))),
+                    spread=float(spread[r]),
                 )
             )
     kept_mask = np.isin(labels, keep) if clamp == "kept" else mask
