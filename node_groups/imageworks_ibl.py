@@ -187,8 +187,22 @@ TERMS = ("single", "multiple", "diffuse")
 #: read by its own fitted pair ("lut:mix_residual"; the layout must come from a bake with
 #: lights). Measured error and cost of each: docs/beyond_split_sum.md, docs/accuracy.md.
 LOOKUPS = ("dominant", "reflection", "fitted", "lights")
-#: The default rung (probe, world bakes): chosen on the speed/error front, docs/accuracy.md.
-DEFAULT_LOOKUP = "dominant"
+#: The default rung (probe, world bakes, build(lookup=None)): chosen on the speed/error front,
+#: docs/accuracy.md. A layout without lights (a bake made without extraction) has nothing for
+#: rung 5 to shade, so the default resolves to rung 4 there (resolve_lookup).
+DEFAULT_LOOKUP = "lights"
+
+
+def resolve_lookup(lookup, layout):
+    """lookup, or for None the default rung the layout supports (DEFAULT_LOOKUP; "fitted" when
+    the default is "lights" and the layout has no lights)."""
+    if lookup is not None:
+        return lookup
+    if DEFAULT_LOOKUP == "lights" and not (layout or {}).get("lights"):
+        return "fitted"
+    return DEFAULT_LOOKUP
+
+
 #: The dominant direction's lean fades in over rough [GATE_LO, GATE_LO + GATE_SPAN].
 GATE_LO = 0.3
 GATE_SPAN = 0.25
@@ -256,10 +270,12 @@ def _lights(g, n, v, nv, rough, r_c, g_c, count):
     return total
 
 
-def build(layout=None, variant="improved", terms=TERMS, lookup=DEFAULT_LOOKUP):
+def build(layout=None, variant="improved", terms=TERMS, lookup=None):
     """The group for a bake layout; `terms` keeps a subset of the three lobes, and the nodes
     (and images) of the others are left out: a bake without the diffuse term (an all-metal
-    scene, issue 5) needs no Q branch and no layout["diffuse"]; `lookup` is one of LOOKUPS."""
+    scene, issue 5) needs no Q branch and no layout["diffuse"]; `lookup` is one of LOOKUPS, or
+    None for the default rung (resolve_lookup)."""
+    lookup = resolve_lookup(lookup, layout)
     if lookup not in LOOKUPS:
         raise ValueError(f"unknown specular lookup {lookup!r}: use one of {LOOKUPS}")
     if variant not in ("improved", "conventional"):

@@ -131,7 +131,7 @@ def setup():
 @pytest.mark.parametrize("name", sorted(MATERIALS))
 def test_interpreter_matches_direct_table_model(setup, name):
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(400)
     base, refl, tint, rough = MATERIALS[name]
     got = run_spec(graph, images, n, v, base, refl, tint, rough)
@@ -145,7 +145,7 @@ def test_environment_texture_sampling_option():
     bake = make_bake()
     images, layout = node_images.node_images(bake, specular_sampling="environment")
     assert "env:spec_atlas" not in images and "env:spec:8" in images
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(200, seed=12)
     base, refl, tint, rough = MATERIALS["copper"]
     got = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
@@ -167,7 +167,7 @@ def test_specular_atlas_directory():
 def test_roughness_levels_interpolate(setup, rough):
     """Between levels and exactly on them (t integer), incl. both ends."""
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(60, seed=13)
     base, refl, tint, _ = MATERIALS["mixed"]
     got = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
@@ -177,7 +177,7 @@ def test_roughness_levels_interpolate(setup, rough):
 
 def test_conventional_variant(setup):
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout, variant="conventional")
+    graph = imageworks_ibl.build(layout, variant="conventional", lookup="dominant")
     n, v = random_points(200, seed=8)
     base, refl, tint, rough = MATERIALS["dielectric"]
     got = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
@@ -196,7 +196,7 @@ CORE_MEAN_RTOL = 8e-3
 @pytest.mark.parametrize("name", sorted(MATERIALS))
 def test_interpreter_matches_core_split_model(setup, name):
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(40, seed=11)
     base, refl, tint, rough = MATERIALS[name]
     got = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
@@ -216,7 +216,9 @@ def test_reflection_lookup_option(setup):
     got = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
     want = table_model(bake, n, v, base, refl, tint, rough, lookup="reflection")
     np.testing.assert_allclose(got, want, rtol=SAME_MODEL_RTOL, atol=1e-12)
-    dominant = run_spec(imageworks_ibl.build(layout), images, n, v, base, refl, tint, rough)
+    dominant = run_spec(
+        imageworks_ibl.build(layout, lookup="dominant"), images, n, v, base, refl, tint, rough
+    )
     assert np.abs(dominant["Color"] - got).max() > 1e-3  # the two rungs really differ
     with pytest.raises(ValueError, match="lookup"):
         imageworks_ibl.build(layout, lookup="sideways")
@@ -225,7 +227,7 @@ def test_reflection_lookup_option(setup):
 def test_rough_zero_mirror_reads_level_zero(setup):
     """rough 0, white Fresnel (r = 1): L = E_F P_0(R), and E_F -> 1, so L = P_0(R)."""
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(100, seed=2)
     got = run_spec(graph, images, n, v, (0, 0, 0), (1, 1, 1), (1, 1, 1), 0.0)["Color"]
     refl_dir = 2 * np.sum(n * v, -1)[:, None] * n - v
@@ -268,7 +270,7 @@ def test_stamp_changes_with_content():
 
 def test_inputs_are_clamped(setup):
     bake, images, layout = setup
-    graph = imageworks_ibl.build(layout)
+    graph = imageworks_ibl.build(layout, lookup="dominant")
     n, v = random_points(50, seed=4)
     hi = run_spec(graph, images, n, v, (2, 2, 2), (1.5, 1.5, 1.5), (3, 3, 3), 4.0)["Color"]
     ok = run_spec(graph, images, n, v, (1, 1, 1), (1, 1, 1), (1, 1, 1), 1.0)["Color"]
@@ -298,9 +300,20 @@ def test_term_subsets_add_up(setup):
     bake, images, layout = setup
     n, v = random_points(80, seed=14)
     base, refl, tint, rough = MATERIALS["mixed"]  # every term is non-zero (g < 1, rho > 0)
-    full = run_spec(imageworks_ibl.build(layout), images, n, v, base, refl, tint, rough)["Color"]
+    full = run_spec(
+        imageworks_ibl.build(layout, lookup="dominant"), images, n, v, base, refl, tint, rough
+    )["Color"]
     parts = [
-        run_spec(imageworks_ibl.build(layout, terms=(t,)), images, n, v, base, refl, tint, rough)
+        run_spec(
+            imageworks_ibl.build(layout, terms=(t,), lookup="dominant"),
+            images,
+            n,
+            v,
+            base,
+            refl,
+            tint,
+            rough,
+        )
         for t in imageworks_ibl.TERMS
     ]
     np.testing.assert_allclose(sum(p["Color"] for p in parts), full, rtol=1e-12)
@@ -415,3 +428,21 @@ def test_lights_lookup_needs_a_bake_with_lights(setup):
     assert layout["lights"] == 0
     with pytest.raises(ValueError, match="lights"):
         imageworks_ibl.build(layout, lookup="lights")
+
+
+def test_default_rung_resolves_to_what_the_layout_supports():
+    """The default (DEFAULT_LOOKUP, rung 5) needs a bake with lights; without them it is rung
+    4, the best rung that needs none; an explicit "lights" without lights is an error."""
+    from addon.core import scene_needs
+
+    assert scene_needs.DEFAULT_LOOKUP == imageworks_ibl.DEFAULT_LOOKUP == "lights"
+    _, _, lit_layout = _lit_setup()
+    assert imageworks_ibl.resolve_lookup(None, lit_layout) == "lights"
+    assert imageworks_ibl.resolve_lookup(None, {"lights": 0}) == "fitted"
+    assert imageworks_ibl.resolve_lookup("reflection", lit_layout) == "reflection"
+    bake, images, layout = _lit_setup()
+    n, v = random_points(30, seed=3)
+    base, refl, tint, rough = MATERIALS["gold"]
+    got = run_spec(imageworks_ibl.build(layout), images, n, v, base, refl, tint, rough)
+    want = run_spec(imageworks_ibl.build(layout, lookup="lights"), images, n, v, *MATERIALS["gold"])
+    np.testing.assert_array_equal(got["Color"], want["Color"])

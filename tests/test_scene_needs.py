@@ -59,18 +59,32 @@ def test_edgetint_one_removes_diffuse_per_channel():
 
 
 def test_roughness_bracketing_keeps_the_neighbour_levels():
-    plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)])
-    plan = sn.plan_bake([M("a", roughness=0.45, **PLASTIC)])
+    plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)], lookup="dominant")
+    plan = sn.plan_bake([M("a", roughness=0.45, **PLASTIC)], lookup="dominant")
     assert plan.specular_keep == (7, 8)  # levels 0.4 <= 0.45 <= 0.5
-    plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)])
+    plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)], lookup="dominant")
     assert [sn.DEFAULT.multiple_rough[i] for i in plan.multiple_keep] == [0.375, 0.5]
     assert plan.diffuse_rough_keep == (1, 2)  # 1/3 <= 0.4 <= 2/3
     assert plan.diffuse_r_keep == (0, 1)  # r = 0.04
-    exact = sn.plan_bake([M("b", roughness=0.5, **PLASTIC)])
+    exact = sn.plan_bake([M("b", roughness=0.5, **PLASTIC)], lookup="dominant")
     assert exact.specular_keep == (8,)  # on a node: no neighbour needed
-    low = sn.plan_bake([M("c", roughness=0.03, **GOLD)])
+    low = sn.plan_bake([M("c", roughness=0.03, **GOLD)], lookup="dominant")
     assert low.specular_keep == (0, 1)  # levels 0 and 0.05
     assert low.multiple_keep == (0,)  # below the first M node the shader clamps to level 0
+
+
+def test_fitted_rungs_keep_the_levels_their_lookups_read():
+    """Rungs 4 and 5 read levels at s x rough, s in lookup_mix.width_range(): the plan keeps
+    [s_min lo, s_max hi] (the default rung is one of them)."""
+    s_min, s_max = sn.lookup_widths("lights")
+    assert (s_min, s_max) == sn.lookup_widths("fitted") and s_min < 1.0 < s_max
+    nodes = prefilter.level_roughness(prefilter.LEVELS)
+    for lookup in ("lights", "fitted"):
+        plan = sn.plan_bake([M("g", roughness=0.4, **GOLD)], lookup=lookup)
+        kept = [nodes[i] for i in plan.specular_keep]
+        assert kept[0] <= 0.4 * s_min + 1e-12 and kept[-1] >= min(1.0, 0.4 * s_max) - 1e-12
+        assert any("lookups read levels" in r for r in plan.reasons)
+    assert sn.plan_bake([M("g", roughness=0.4, **GOLD)]).specular_keep == plan.specular_keep
 
 
 def test_every_used_roughness_lies_inside_the_kept_levels():
@@ -78,7 +92,9 @@ def test_every_used_roughness_lies_inside_the_kept_levels():
     nodes = prefilter.level_roughness(prefilter.LEVELS)
     for _ in range(200):
         r = sorted(rng.random(rng.integers(1, 4)))
-        plan = sn.plan_bake([M(f"m{i}", roughness=x, **GOLD) for i, x in enumerate(r)])
+        plan = sn.plan_bake(
+            [M(f"m{i}", roughness=x, **GOLD) for i, x in enumerate(r)], lookup="dominant"
+        )
         kept = [nodes[i] for i in plan.specular_keep]
         assert kept[0] <= r[0] + 1e-12 and kept[-1] >= r[-1] - 1e-12
         assert list(plan.specular_keep) == list(
@@ -154,7 +170,7 @@ def test_node_arrays_match_the_node_images_and_store_no_q_without_diffuse():
     for k in ref:
         np.testing.assert_array_equal(arrays[k], ref[k])
     metal = bake.bake_environment(
-        env, sn.plan_bake([M("g", roughness=0.5, **GOLD)], SMALL).config(SMALL)
+        env, sn.plan_bake([M("g", roughness=0.5, **GOLD)], SMALL, lookup="dominant").config(SMALL)
     )
     arrays, layout, baked = sn.node_arrays(metal)
     assert not layout["diffuse_baked"] and not [b for b in baked if b.startswith("Q")]

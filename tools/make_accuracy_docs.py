@@ -103,6 +103,12 @@ def draw_native(images, path):
     plt.close(fig)
 
 
+def default_lookup():
+    from node_groups import imageworks_ibl
+
+    return imageworks_ibl.DEFAULT_LOOKUP
+
+
 def findings(group_rows, native_rows):
     """Generated sentences: issue 4's goal (default at most 3% on both figures, rough >= 0.2)."""
 
@@ -113,18 +119,21 @@ def findings(group_rows, native_rows):
     sel = [r for r in group_rows if r["rough"] >= 0.2]
     out = ["### Findings (generated from the tables below)", ""]
     if sel:
-        met = [r for r in sel if max(r["eevee"]) <= 0.03]
+        from addon.cli._bench_accuracy import RUNGS
+
         met_floor = [r for r in sel if max(r["floor"]) <= 0.03]
-        better = [r for r in group_rows if max(r["eevee"]) < max(r["plain"])]
-        out += [
-            f"- Issue 4's goal for the default (both figures at most 3% for rough >= 0.2) holds "
-            f"in {len(met)} of {len(sel)} cases; the worst is {worst(sel, 'eevee')}.",
-            f"- The split-sum floor itself meets it in {len(met_floor)} of {len(sel)} cases "
-            f"(worst {worst(sel, 'floor')}); a case the floor misses is out of reach of any "
-            "table-based implementation that looks up along R.",
-            f"- The default lookup beats the lookup along R (larger of the two figures) in "
-            f"{len(better)} of {len(group_rows)} cases.",
-        ]
+        for field, _, head in RUNGS:
+            met3 = [r for r in sel if max(r[field]) <= 0.03]
+            met1 = [r for r in sel if max(r[field]) <= 0.01]
+            out.append(
+                f"- {head}: both figures at most 3% for rough >= 0.2 in {len(met3)} of "
+                f"{len(sel)} cases, at most 1% in {len(met1)}; worst {worst(sel, field)}."
+            )
+        out.append(
+            f"- The split-sum floor (exact, along R) meets 3% in {len(met_floor)} of {len(sel)} "
+            f"cases (worst {worst(sel, 'floor')}): a case it misses is out of reach of any "
+            "implementation of the talk's lookup along R; rungs 2, 4 and 5 can go below it."
+        )
     if native_rows:
         out.append(
             f"- Blender's own BSDFs, Eevee against Cycles: worst {worst_native(native_rows)}."
@@ -220,12 +229,15 @@ def main(argv=None):
         "split-sum floor is the talk's method with exact ingredients (Karis prefilter at the",
         "pixel's R with n = v = R, times the exact E_F, plus the reference's own multiple and",
         "diffuse terms): what any table-based implementation of the method leaves at best with",
-        "the lookup along R. Two Eevee columns: the node group's default lookup",
-        '(`node_groups/imageworks_ibl.build(lookup="dominant")`, rung 2 of issue 4\'s ladder,',
-        "which falls back to R at low roughness: equal columns there) and the lookup along R",
-        '(rung 1, `lookup="reflection"`); rung 1 minus the floor is the implementation\'s own',
-        "error",
-        "(tables, texture precision, the bake's resolution); rung 2 can go below the floor.",
+        "the lookup along R. Eevee columns, one per rung of issue 4's quality ladder",
+        "(`node_groups/imageworks_ibl.LOOKUPS`; `probe --lookup`): the default "
+        f'(`DEFAULT_LOOKUP = "{default_lookup()}"`), rung 1 (`reflection`, the talk), rung 4',
+        "(`fitted`: two lookups per pixel fitted offline, `addon/core/lookup_mix.py`) and rung 5",
+        "(`lights`: compact bright regions extracted by the bake and shaded with the exact BRDF,",
+        "plus the residual's fitted pair). Rung 1 minus the floor is the implementation's own",
+        "error (tables, texture precision, the bake's resolution). The fitted tables were fitted",
+        "on courtyard, interior, night, studio and sunrise only: forest, city and sunset here",
+        "are held out (`tools/fit_lookup_mix.py`).",
         "",
         "Materials: gold and copper are the presets (`addon/presets/materials.json`), plastic is",
         "r 0.04, g 0, albedo (0.8, 0.3, 0.2), semiconductor is the talk's r 0.5, g 1, albedo 1.",
@@ -241,6 +253,8 @@ def main(argv=None):
     lines += findings(group_rows, native_rows)
     lines += [
         "### Summary over the HDRIs",
+        "",
+        "Each cell: median rel L2 / median MRE over the HDRIs (in brackets the largest figure).",
         "",
         acc.summary_table(group_rows),
         "",

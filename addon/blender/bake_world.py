@@ -251,7 +251,8 @@ def prepare(scene, world=None, storage=None, render_size=None, samples=None, pro
             raise BakeError(f"storage must be 'PACK' or 'SAVE', got {storage!r}")
         if storage == "SAVE" and not bpy.data.filepath:
             raise BakeError("'Save beside the .blend' needs a saved .blend: save it first")
-        plan = scene_needs.plan_bake(scene_materials(scene))
+        lookup = quality_lookup(settings)
+        plan = scene_needs.plan_bake(scene_materials(scene), lookup=lookup)
         if progress:
             progress(f"reading world {world.name!r}")
         radiance, source = world_mod.world_radiance(scene, world, render_size, samples)
@@ -263,7 +264,6 @@ def prepare(scene, world=None, storage=None, render_size=None, samples=None, pro
         progress(source.describe())
         progress("plan: " + plan.summary())
     cfg = plan.config(scene_needs.DEFAULT)
-    lookup = quality_lookup(settings)
     if lookup == "lights":
         cfg = dataclasses.replace(cfg, lights_max=LIGHTS_MAX)
     return BakeJob(world, world.name_full, storage, plan, cfg, radiance, source, t0, lookup=lookup)
@@ -499,7 +499,7 @@ class IMAGEWORKS_IBL_WorldSettings(bpy.types.PropertyGroup):
             ("DOMINANT", "Dominant Direction", "One lookup along Frostbite's dominant direction"),
             ("REFLECTION", "Split Sum (talk)", "One lookup along the mirror direction"),
         ),
-        default="DOMINANT",
+        default="LIGHTS",
     )
     update_node_group: BoolProperty(
         name="Update Node Group",

@@ -19,7 +19,7 @@ from .specs import package
 GROUP_PARAMS = ("Base Color", "Reflectivity", "Edge Tint", "Roughness")
 
 
-def group_for_bake(bake, variant="improved", specular_sampling="atlas", lookup="dominant"):
+def group_for_bake(bake, variant="improved", specular_sampling="atlas", lookup=None):
     """(node group, numpy images, layout, spec graph) for an environment bake."""
     arrays, layout = node_images.node_images(bake, specular_sampling=specular_sampling)
     graph = package().imageworks_ibl.build(layout, variant=variant, lookup=lookup)
@@ -67,7 +67,7 @@ class ProbeScene:
         hdri=None,
         variant="improved",
         specular_sampling="atlas",
-        lookup="dominant",
+        lookup=None,
     ):
         self.scene = scene.reset()
         self.group, self.arrays, self.layout, self.graph = group_for_bake(
@@ -97,7 +97,7 @@ def render_probe(
     samples=1,
     hdri=None,
     specular_sampling="atlas",
-    lookup="dominant",
+    lookup=None,
 ):
     probe = ProbeScene(bake, size, engine, samples, hdri, variant, specular_sampling, lookup)
     return probe.render(params, out), probe.arrays, probe.graph
@@ -107,11 +107,14 @@ def render_probe(
 LIGHTS_MAX = 4
 
 
-def bake_from_hdri(path, progress=None, lights=False):
+def bake_from_hdri(path, progress=None, lights=None):
     """The environment bake (addon/core/env/bake.py, issue 3) of an HDRI file; lights=True
-    extracts the lights (rung 5: EnvConfig.lights_max = LIGHTS_MAX)."""
+    extracts the lights (rung 5: EnvConfig.lights_max = LIGHTS_MAX); None: when the default
+    rung shades them (imageworks_ibl.DEFAULT_LOOKUP == "lights")."""
     from ..core.env import bake as env_bake
 
+    if lights is None:
+        lights = package().imageworks_ibl.DEFAULT_LOOKUP == "lights"
     cfg = env_bake.EnvConfig(lights_max=LIGHTS_MAX if lights else 0)
     return env_bake.bake_environment(path, cfg, progress=progress)
 
@@ -120,7 +123,7 @@ def run_cli(args):
     from ..cli import progress
 
     progress(f"baking the environment of {args.hdri}")
-    lookup = getattr(args, "lookup", "dominant")
+    lookup = getattr(args, "lookup", None) or package().imageworks_ibl.DEFAULT_LOOKUP
     bake = bake_from_hdri(args.hdri, progress, lights=lookup == "lights")
     params = {
         "Base Color": args.albedo,

@@ -93,7 +93,7 @@ def imageworks_graph(layout, variant="improved"):
     if "diffuse" not in terms:
         lay["diffuse"] = dict(_NO_Q)
     ibl = package().imageworks_ibl
-    lookup = lay.get("lookup") or ibl.DEFAULT_LOOKUP
+    lookup = lay.get("lookup")
     if lookup == "lights" and not lay.get("lights"):
-        lookup = ibl.DEFAULT_LOOKUP if ibl.DEFAULT_LOOKUP != "lights" else "fitted"
+        lookup = None  # a bake without lights: the default rung the layout supports
     return prune(ibl.build(lay, variant=variant, terms=terms, lookup=lookup))

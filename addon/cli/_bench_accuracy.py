@@ -129,7 +129,7 @@ def group_tiles(path, mats, roughs, size, progress, lookup=None):
     from ..blender import scene as bl_scene
     from . import gallery
 
-    bake = bl_probe.bake_from_hdri(path, lights=lookup == "lights")
+    bake = bl_probe.bake_from_hdri(path, lights=None if lookup is None else lookup == "lights")
     bl_scene.reset()
     params = [
         [

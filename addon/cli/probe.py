@@ -53,12 +53,12 @@ def add_arguments(p):
     p.add_argument("--roughness", type=float, default=None, help="roughness (default 0.3)")
     p.add_argument(
         "--lookup",
-        choices=("dominant", "reflection", "fitted", "lights"),
-        default="dominant",
-        help="issue 4's quality ladder, where the single-scatter term reads the prefiltered "
-        "levels: dominant direction (rung 2, default), mirror direction R (rung 1, the talk), "
-        "two fitted lookups (rung 4), extracted lights shaded exactly plus two fitted lookups "
-        "of the residual (rung 5); measured: docs/accuracy.md, docs/beyond_split_sum.md",
+        choices=("lights", "fitted", "dominant", "reflection"),
+        default=None,
+        help="issue 4's quality ladder, how the single-scatter term reads the environment: "
+        "extracted lights shaded with the exact BRDF plus two fitted lookups of the residual "
+        "(rung 5, the default), two fitted lookups (rung 4), the dominant direction (rung 2), "
+        "the mirror direction R (rung 1, the talk); measured: docs/accuracy.md",
     )
     p.add_argument("--size", type=int, default=64, help="image width and height in pixels")
     p.add_argument("--engine", choices=("eevee", "cycles"), default="eevee")

@@ -204,6 +204,17 @@ def fit_row(cases, rough):
     return keys, w[:, order], float(rss), float(yy)
 
 
+def width_range(tables=None):
+    """(s_min, s_max) over the lookups with a non-zero weight in the shipped tables."""
+    tables = tables or load()
+    widths = []
+    for t in tables.values():
+        keys, w = np.asarray(t["keys"]), np.asarray(t["weights"])
+        used = w.max(axis=1) > 0  # (rows, K)
+        widths.extend(keys[:, :, 1][used].tolist())
+    return (float(min(widths)), float(max(widths)))
+
+
 def covered_nodes(cases):
     """(n_mu,) bool: mu nodes whose hat function meets some fitted pixel."""
     cover = np.zeros(len(MU_NODES), bool)

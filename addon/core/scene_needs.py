@@ -197,8 +197,25 @@ def _range(values):
     return lo, hi
 
 
-def plan_bake(materials, base=DEFAULT):
-    """The BakePlan for an iterable of MaterialParams (see the module docstring)."""
+#: The node group's default rung (node_groups/imageworks_ibl.DEFAULT_LOOKUP; a test checks).
+DEFAULT_LOOKUP = "lights"
+
+
+def lookup_widths(lookup=DEFAULT_LOOKUP):
+    """(s_min, s_max): the widths, relative to the material's roughness, at which a rung reads
+    the specular levels: 1 for the one-lookup rungs, the fitted tables' range for "fitted"
+    and "lights" (lookup_mix: a lookup at s rough)."""
+    if lookup in ("fitted", "lights"):
+        from . import lookup_mix
+
+        return lookup_mix.width_range()
+    return (1.0, 1.0)
+
+
+def plan_bake(materials, base=DEFAULT, lookup=DEFAULT_LOOKUP):
+    """The BakePlan for an iterable of MaterialParams (see the module docstring); `lookup` is
+    the node group's rung: the fitted rungs read levels at s x rough (lookup_widths), so the
+    kept specular levels cover [s_min lo, s_max hi]."""
     mats = [normalise(m) for m in materials]
     spec_nodes = prefilter.level_roughness(base.specular_levels)
     names = tuple(m.name for m in mats)
@@ -215,7 +232,10 @@ def plan_bake(materials, base=DEFAULT):
     reasons = []
     lo, hi = _range(m.roughness for m in mats)
     reasons.append(f"roughness used: {lo:.3g}..{hi:.3g}")
-    spec = bracket(spec_nodes, lo, hi)
+    s_min, s_max = lookup_widths(lookup)
+    spec = bracket(spec_nodes, min(1.0, lo * s_min), min(1.0, hi * s_max))
+    if (s_min, s_max) != (1.0, 1.0):
+        reasons.append(f"{lookup} lookups read levels at {s_min:g}..{s_max:g} x roughness")
     mult = bracket(base.multiple_rough, lo, hi)
 
     diff_mats = [(m, diffuse_channels(m)) for m in mats]
