@@ -245,7 +245,8 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
     wd = world_dir()
     group_rows, native_rows, images = [], [], {}
     for name in hdris:
-        path = os.path.join(wd, f"{name}.exr")
+        path = name if os.path.isabs(name) else os.path.join(wd, f"{name}.exr")
+        name = os.path.basename(name)[:-4] if os.path.isabs(name) else name
         env, env_id = env_of(path)
         tiles = {
             f: group_tiles(path, mats, roughs, SIZE, progress, lookup=lk) for f, lk, _ in RUNGS

@@ -1,0 +1,69 @@
+"""Issue 4's hard case: a small intense sun (a 2-degree disc about 1e5 times brighter than a
+dim sky), every rung of the node group in Eevee against the exact model.
+
+    nice .venv/bin/python tools/sun_case.py            # prints a Markdown table
+
+The environment (1024x512, written to build/sun_case.exr): a dim sky (zenith 0.03, horizon
+0.06, ground 0.01; radiance units) and a disc of angular radius 1 degree at elevation 35
+degrees, azimuth 30 degrees, of radiance 1e5 x the sky's mean. Materials gold and plastic
+(docs/accuracy.md), rough 0.05, 0.1, 0.2, 0.5, 1.0; probe 32 px; figures relL2 / MRE (%).
+Goal (issue 4): at most 5% for rough >= 0.2 and 10% below.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+ROUGH = (0.05, 0.1, 0.2, 0.5, 1.0)
+SUN_RADIUS_DEG = 1.0
+SUN_FACTOR = 1e5
+
+
+def sun_env(h=512):
+    from addon.core.env import equirect
+
+    d = equirect.directions(h, 2 * h)
+    z = d[..., 2]
+    sky = np.where(z >= 0, 0.06 - 0.03 * z, 0.01)[..., None] * np.array([0.8, 0.9, 1.2])
+    el, az = np.radians(35.0), np.radians(30.0)
+    sun_dir = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    disc = (d @ sun_dir) >= np.cos(np.radians(SUN_RADIUS_DEG))
+    om = equirect.solid_angles(h, 2 * h)
+    mean = float(np.sum(om[..., None] * sky) / (4 * np.pi)) / 3.0  # over sphere and channels
+    env = sky.copy()
+    env[disc] = SUN_FACTOR * mean * np.array([1.0, 0.95, 0.85])
+    return env.astype(np.float32)
+
+
+def main():
+    from addon.cli import _bench_accuracy as acc
+    from addon.cli import progress
+    from addon.core import exr
+
+    os.chdir(ROOT)
+    os.makedirs("build", exist_ok=True)
+    path = os.path.abspath(os.path.join("build", "sun_case.exr"))
+    exr.write_exr(path, sun_env())
+    rows, _, _ = acc.measure(
+        [path], ROUGH, mat_names=("gold", "plastic"), native=False, progress=progress
+    )
+    heads = [h for _, _, h in acc.RUNGS] + ["split-sum floor"]
+    print("| material | rough | " + " | ".join(heads) + " |")
+    print("|---|---:|" + "---:|" * len(heads))
+    for r in rows:
+        cells = [acc._pct(r[f]) for f, _, _ in acc.RUNGS] + [acc._pct(r["floor"])]
+        print(f"| {r['material']} | {r['rough']:.2f} | " + " | ".join(cells) + " |")
+    for f, _, h in acc.RUNGS:
+        ok = [r for r in rows if max(r[f]) <= (0.05 if r["rough"] >= 0.2 else 0.10)]
+        print(f"{h}: within the goal in {len(ok)} of {len(rows)} cases")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
