@@ -192,6 +192,7 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
     bpy, world, bake_world, datablocks = bl
     w, _ = _image_world(bpy, _write_exr(tmp_path / "env.exr", _env_array()))
     _imageworks_material(bpy, "gold", (0, 0, 0), (1, 0.78, 0.34), (0.98, 0.86, 0.58), 0.4)
+    w.imageworks_ibl.quality = "DOMINANT"  # one lookup at the material's roughness
     out = bake_world.bake_world(bpy.context.scene, connect=False)
     assert out["plan"]["diffuse_rough_keep"] == []  # all metal: no diffuse term
     # only the levels around rough 0.4 are computed (Blender's float32 0.4 lies just above the
@@ -218,6 +219,12 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
         assert np.all(np.isfinite(_pixels(im)))
     assert w.imageworks_ibl.status.startswith("OK")
     assert w.imageworks_ibl.checksum == out["source_sha256"]
+    # the default quality (rung 5): its fitted lookups read 0.5-1.5 x rough, so the plan keeps
+    # those levels too (scene_needs.lookup_widths), and the lights image joins the bake
+    w.imageworks_ibl.quality = "LIGHTS"
+    lit = bake_world.bake_world(bpy.context.scene, connect=False)
+    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6]
+    assert "env:lights" in lit["images"] and lit["layout"]["lookup"] == "lights"
     assert bpy.ops.imageworks_ibl.bake_world() == {"FINISHED"}
     # background mode has no event loop: invoke() falls back to execute()
     assert bpy.ops.imageworks_ibl.bake_world("INVOKE_DEFAULT") == {"FINISHED"}

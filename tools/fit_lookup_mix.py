@@ -37,7 +37,7 @@ from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
 TEST = ("forest", "city", "sunset")
 SIZE = 24
-LIGHTS_MAX = 4
+LIGHTS_MAX = env_bake.DEFAULT_LIGHTS
 LIGHTS_K = 10.0
 F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
 EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)

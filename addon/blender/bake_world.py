@@ -172,8 +172,8 @@ QUALITY = {
     "DOMINANT": "dominant",
     "REFLECTION": "reflection",
 }
-#: Lights extracted for the "lights" rung (BEYOND_SPLIT_SUM.md: up to 4 regions).
-LIGHTS_MAX = 4
+#: Lights extracted for the "lights" rung (addon.core.env.bake.DEFAULT_LIGHTS).
+LIGHTS_MAX = env_bake.DEFAULT_LIGHTS
 
 
 def quality_lookup(settings):

@@ -103,8 +103,8 @@ def render_probe(
     return probe.render(params, out), probe.arrays, probe.graph
 
 
-#: Lights extracted for the "lights" lookup (rung 5): BEYOND_SPLIT_SUM.md's four regions.
-LIGHTS_MAX = 4
+#: Lights extracted for the "lights" lookup (rung 5).
+LIGHTS_MAX = 3  # = addon.core.env.bake.DEFAULT_LIGHTS (Cycles SVM stack)
 
 
 def bake_from_hdri(path, progress=None, lights=None):

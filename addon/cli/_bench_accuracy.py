@@ -218,13 +218,20 @@ def native_tiles(path, env_id, engine, roughs, size, progress, seed=0):
     return tiles
 
 
-#: Node-group columns: (row field, lookup, heading). "eevee" is the group's default lookup.
+#: Node-group columns, one per rung: (row field, lookup, heading). Rows also get "eevee", a copy
+#: of the default rung's figures (node_groups/imageworks_ibl.DEFAULT_LOOKUP).
 RUNGS = (
-    ("eevee", None, "default lookup"),
     ("plain", "reflection", "rung 1 (along R)"),
+    ("dominant", "dominant", "rung 2 (dominant direction)"),
     ("fitted", "fitted", "rung 4 (fitted pair)"),
     ("lights", "lights", "rung 5 (lights + fitted residual)"),
 )
+
+
+def default_field():
+    from node_groups import imageworks_ibl
+
+    return next(f for f, lk, _ in RUNGS if lk == imageworks_ibl.DEFAULT_LOOKUP)
 
 
 def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=()):
@@ -255,10 +262,11 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
             for j, rough in enumerate(roughs):
                 t0 = time.perf_counter()
                 exact, floor = reference(env, env_id, SIZE, rough, r, g, rho)
-                eevee = tiles["eevee"][i, j, :, :, :3]
+                eevee = tiles[default_field()][i, j, :, :, :3]
                 row = {"hdri": name, "material": mat, "rough": rough}
                 for field, _, _ in RUNGS:
                     row[field] = ref.metrics(tiles[field][i, j, :, :, :3], exact)
+                row["eevee"] = row[default_field()]
                 row["floor"] = ref.metrics(floor, exact)
                 row["ref_s"] = time.perf_counter() - t0
                 group_rows.append(row)

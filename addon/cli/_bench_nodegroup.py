@@ -83,7 +83,7 @@ def run(args, progress):
     ibl = package().imageworks_ibl
     for lookup in ibl.LOOKUPS:
         layout = ibl.default_layout()
-        layout["lights"] = 4
+        layout["lights"] = 3
         graph = ibl.build(layout, lookup=lookup)
         print(
             f"node group size (default layout, lookup {lookup}): group, own nodes, "

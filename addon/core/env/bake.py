@@ -28,6 +28,10 @@ from . import hdri as hdri_mod
 from . import kernels, prefilter
 from . import lights as lights_mod
 
+#: Lights a bake with extraction keeps (rung 5): 3, not BEYOND_SPLIT_SUM.md's 4, because the
+#: node group with 4 `.IW Light` instances and the diffuse branch runs Cycles' SVM out of stack
+#: ("out of SVM stack space", renders black; measured with bpy 5.0.1), and 3 renders.
+DEFAULT_LIGHTS = 3
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
 GENERATOR_VERSION = 2
