@@ -223,7 +223,8 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
     # those levels too (scene_needs.lookup_widths), and the lights image joins the bake
     w.imageworks_ibl.quality = "LIGHTS"
     lit = bake_world.bake_world(bpy.context.scene, connect=False)
-    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6]
+    # 0.5 x 0.4 .. 1.5 x 0.4 (Blender's float32 0.4 is just above 0.4, so 0.7 is kept too)
+    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7]
     assert "env:lights" in lit["images"] and lit["layout"]["lookup"] == "lights"
     assert bpy.ops.imageworks_ibl.bake_world() == {"FINISHED"}
     # background mode has no event loop: invoke() falls back to execute()
