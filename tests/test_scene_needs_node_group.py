@@ -4,8 +4,6 @@ branch and no env:Q image node, and still computes what the full group computes 
 When a material later needs what the bake left out, `scene_needs.uncovered` says so.
 """
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -15,18 +13,7 @@ from addon.core import scene_needs as sn
 from addon.core.env import bake
 from addon.core.quadrature import seeded_rng
 from node_groups import _eval, imageworks_ibl
-
-M = sn.MaterialParams
-GOLD = dict(albedo=(0, 0, 0), reflectivity=(1.0, 0.78, 0.34), edgetint=(0.98, 0.86, 0.58))
-PLASTIC = dict(albedo=(0.8, 0.2, 0.2), reflectivity=(0.04,) * 3, edgetint=(0.0,) * 3)
-SMALL = dataclasses.replace(
-    bake.EnvConfig(),
-    max_width=64,
-    specular_levels=9,  # the talk's uniform l / 8 (independent of the default level count)
-    specular_heights=(16, 16, 8, 8, 8, 8, 8, 8),
-    multiple_height=8,
-    diffuse_height=8,
-)
+from tests.test_scene_needs import GOLD, PLASTIC, SMALL, M
 
 
 def _env():

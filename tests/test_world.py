@@ -429,6 +429,21 @@ def test_a_foreign_node_group_of_that_name_is_left_alone(bl, tmp_path):
     assert out["images"]  # the bake itself stands
 
 
+def sphere_and_camera(bpy, mat):
+    """A unit UV sphere with `mat` and an orthographic camera on -Y framing it (ortho 2.2)."""
+    import math
+
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8, radius=1.0)
+    bpy.context.object.data.materials.append(mat)
+    cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = 2.2
+    cam.location = (0.0, -5.0, 0.0)
+    cam.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+
+
 def _render_cycles(bpy, path):
     scene = bpy.context.scene
     r = scene.render
@@ -457,7 +472,6 @@ def _render_cycles(bpy, path):
 def test_material_renders_the_same_after_save_and_reopen(bl, tmp_path):
     """The Imageworks material, lit by the packed bake, renders identically from the reopened
     file after the source HDRI is deleted (Cycles, 16x16, 1 spp: no shader compile)."""
-    import math
 
     bpy, world, bake_world, datablocks = bl
     src = _write_exr(tmp_path / "env.exr", _env_array(2))
@@ -472,15 +486,7 @@ def test_material_renders_the_same_after_save_and_reopen(bl, tmp_path):
     gn.inputs["Roughness"].default_value = 0.3
     mo = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
     tree.links.new(gn.outputs["Shader"], mo.inputs["Surface"])
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8, radius=1.0)
-    bpy.context.object.data.materials.append(mat)
-    cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
-    cam.data.type = "ORTHO"
-    cam.data.ortho_scale = 2.2
-    cam.location = (0.0, -5.0, 0.0)
-    cam.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
-    bpy.context.scene.collection.objects.link(cam)
-    bpy.context.scene.camera = cam
+    sphere_and_camera(bpy, mat)
     before = _render_cycles(bpy, str(tmp_path / "before.exr"))
     centre = before[6:10, 6:10, :3]
     assert np.all(np.isfinite(before)) and centre.min() > 0.0

@@ -6,10 +6,11 @@ Blender tier, small on purpose: a 64x32 environment written with numpy, 16x16 re
 """
 
 import json
-import math
 
 import numpy as np
 import pytest
+
+from tests.test_world import sphere_and_camera
 
 pytestmark = pytest.mark.blender
 
@@ -76,15 +77,7 @@ def _scene_with_group_material(bpy, bake_world, tmp_path):
     first = bake_world.bake_world(bpy.context.scene)  # no material yet: the full bake
     group = bpy.data.node_groups[first["node_group"]]
     mat, gn, mo = _gold(bpy, group, "gold")
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8, radius=1.0)
-    bpy.context.object.data.materials.append(mat)
-    cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
-    cam.data.type = "ORTHO"
-    cam.data.ortho_scale = 2.2
-    cam.location = (0.0, -5.0, 0.0)
-    cam.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
-    bpy.context.scene.collection.objects.link(cam)
-    bpy.context.scene.camera = cam
+    sphere_and_camera(bpy, mat)
     return world, first, group, mat, gn, mo
 
 

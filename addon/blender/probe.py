@@ -12,6 +12,7 @@ import os
 import bpy
 
 from ..core import exr, node_images
+from ..core.env.bake import DEFAULT_LIGHTS
 from . import images as bl_images
 from . import nodes, scene
 from .specs import package
@@ -104,7 +105,7 @@ def render_probe(
 
 
 #: Lights extracted for the "lights" lookup (rung 5).
-LIGHTS_MAX = 3  # = addon.core.env.bake.DEFAULT_LIGHTS (Cycles SVM stack)
+LIGHTS_MAX = DEFAULT_LIGHTS
 
 
 def bake_from_hdri(path, progress=None, lights=None):

@@ -90,21 +90,10 @@ def _groups(result):
 
 def _sizes(graph):
     """(own nodes, nodes with the sub-groups inlined, texture taps, image keys) of a graph."""
-    groups = graph.all_groups()
+    from ._bench_nodegroup import _counts, _images
 
-    def expand(g):
-        nodes = taps = 0
-        for node in g.nodes:
-            if node.kind == "group":
-                n, t = expand(groups[node.group])
-                nodes, taps = nodes + n, taps + t
-            else:
-                nodes += 1
-                taps += node.kind in ("teximage", "texenv")
-        return nodes, taps
-
-    keys = {n.props["image"] for g in groups.values() for n in g.nodes if "image" in n.props}
-    return (len(graph.nodes), *expand(graph), sorted(keys))
+    own, inlined, taps = _counts(graph)[graph.name]
+    return own, inlined, taps, _images(graph)
 
 
 def _group_sizes(groups):

@@ -25,6 +25,7 @@ import numpy as np
 from . import probe_reference as pr
 from .albedo import albedo_ss
 from .bases.lsq import nnls_gram
+from .lookup_mix import lerp_dirs
 
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 1.0, 2.0)
@@ -33,11 +34,6 @@ MU_EDGES = np.array([0.0, 0.2, 0.35, 0.5, 0.65, 0.8, 1.0 + 1e-9])
 
 def reflection(normals, mu_o):
     return 2.0 * mu_o[:, None] * normals - pr.VIEW[None, :]
-
-
-def lerp_dirs(normals, refl, t):
-    d = (1.0 - t) * normals + t * refl
-    return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
 
 
 def dominant_direction(normals, refl, rough):

@@ -21,14 +21,7 @@ import numpy as np
 
 from . import light_shading, lookup_mix, model
 from .env.equirect import sample_bilinear
-
-
-def _hat(x, nodes):
-    """Piecewise-linear interpolation weights (P, len(nodes)) of x on sorted nodes (clamped)."""
-    nodes = np.asarray(nodes, dtype=np.float64)
-    x = np.clip(np.asarray(x, np.float64), nodes[0], nodes[-1])
-    eye = np.eye(len(nodes))
-    return np.stack([np.interp(x, nodes, eye[k]) for k in range(len(nodes))], axis=-1)
+from .lookup_mix import hat as _hat
 
 
 def level_mix(images, nodes, x, d):
