@@ -9,8 +9,8 @@ the exact single scatter with F = 1 (probe_reference.single_scatter) of the whol
 lookups into the default bake's levels (lookup_mix.fit_row). Then prints, per test HDRI and
 roughness (rows and points between rows), single-scatter relL2 / MRE of: the plain lookup
 along R, the fitted mixture, lights + plain residual, lights + fitted residual (all with the
-baked levels, so the bake's own error is included), and the light-widening sweep on TRAIN.
-About 5 min on the 2-core machine.
+baked levels, so the bake's own error is included). About 4 min on the 2-core machine; which
+regions become lights and how they are widened is measured by tools/light_sweep.py.
 """
 
 from __future__ import annotations
@@ -41,7 +41,6 @@ LIGHTS_MAX = env_bake.DEFAULT_LIGHTS
 LIGHTS_K = 10.0
 F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
 EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
-WIDEN_SWEEP = (0.0, 0.5, 1.0, 2.0)
 
 
 def _path(name):
@@ -81,10 +80,8 @@ class Scene:
             self._ref[key] = pr.single_scatter(env, self.normals, rough, *([F1] * 2))
         return self._ref[key]
 
-    def lights_part(self, rough, widen=light_shading.WIDEN):
-        return light_shading.shade(
-            self.lit.lights, self.normals, self.view, rough, F1, F1, widen=widen
-        )
+    def lights_part(self, rough):
+        return light_shading.shade(self.lit.lights, self.normals, self.view, rough, F1, F1)
 
     def e(self, rough):
         p = self.mu.size
@@ -153,19 +150,6 @@ def fit_tables(scenes):
     return tables, report
 
 
-def widen_sweep(scenes, roughs=(0.1, 0.2, 0.3)):
-    """relL2 of lights + plain-free residual (the exact residual reference) per widening."""
-    rows = []
-    for widen in WIDEN_SWEEP:
-        errs = []
-        for rough in roughs:
-            for s in scenes:
-                approx = s.lights_part(rough, widen) + s.ref("residual", rough)
-                errs.append(s.metrics(approx, rough)[0])
-        rows.append((widen, float(np.median(errs)), float(np.max(errs))))
-    return rows
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join(ROOT, "luts", lookup_mix.FILE))
@@ -180,13 +164,6 @@ def main():
         return
     train = [Scene(n, args.size) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
-    sweep = widen_sweep(train)
-    print(
-        "\nLight widening alpha'^2 = alpha^2 + WIDEN sigma^2 (lights + exact residual, "
-        "sigma = the light's spread, rough 0.1-0.3, training HDRIs): relL2 median / max"
-    )
-    for widen, med, mx in sweep:
-        print(f"  WIDEN {widen:g}: {med:.2f}% / {mx:.2f}%", flush=True)
     tables, report = fit_tables(train)
     meta = {
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py",
@@ -197,7 +174,6 @@ def main():
         "lights": {"max": LIGHTS_MAX, "k": LIGHTS_K},
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
         "fit_report": report,
-        "widen_sweep": sweep,
     }
     lookup_mix.save(tables, args.out, meta)
     print(f"wrote {args.out} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)

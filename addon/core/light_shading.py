@@ -13,7 +13,7 @@ conductor formula, fresnel.fresnel_artistic). A point light is right while the l
 wider than the region; for sharp lobes the region's extent is folded into the distribution by
 widening it (Karis 2013's sphere-light idea): alpha_j^2 = alpha^2 + WIDEN sigma_j^2, with D
 normalised at the widened alpha (so the light's energy is kept). WIDEN is chosen by measurement
-(tools/fit_lookup_mix.py prints the sweep; docs/beyond_split_sum.md).
+(tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md).
 
 Layout of the node image "env:lights" (node_images.lights_image): 2 texels per light,
 (l_x, l_y, l_z, sigma) and (Phi_r, Phi_g, Phi_b, solid angle); unused lights have Phi = 0.
@@ -26,7 +26,7 @@ import numpy as np
 from . import ggx
 from .fresnel import fresnel_artistic
 
-#: alpha_j^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/fit_lookup_mix.py prints the sweep).
+#: alpha_j^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/light_sweep.py).
 WIDEN = 0.5
 #: Texels per light in the node image.
 TEXELS_PER_LIGHT = 2

@@ -71,9 +71,9 @@ class EnvConfig:
     lights_max: int = 0
     lights_k: float = 10.0
     #: Only regions whose power spread is at most this (degrees) become lights; wider ones
-    #: stay in the residual, whose levels are exact (measured: lights + the exact residual at
-    #: rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2 2.0 / 0.6 / 0.1% with 1 degree,
-    #: 10.1 / 1.1 / 0.3% without a limit: docs/beyond_split_sum.md).
+    #: stay in the residual, whose levels are exact (tools/light_sweep.py: lights + the exact
+    #: residual at rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2 0.89 / 0.46 / 0.14% with
+    #: 1 degree, 6.8 / 0.93 / 0.18% without a limit; docs/beyond_split_sum.md).
     lights_max_spread_deg: float = 1.0
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough

@@ -1,0 +1,78 @@
+"""Which regions become lights, and how much a light's lobe is widened (issue 4, rung 5).
+
+    nice .venv/bin/python tools/light_sweep.py
+
+On the 5 training HDRIs of tools/fit_lookup_mix.py, the probe (24 px), F = 1: the exact single
+scatter against the extracted lights (light_shading.shade) plus the exact single scatter of the
+residual, so only the lights' own approximation is measured. Prints relL2 % median / max over
+the HDRIs (1) per spread limit and roughness at the shipped WIDEN, (2) per spread limit and
+WIDEN over rough 0.1-0.3. docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it.
+About 4 min.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from addon.core import light_shading  # noqa: E402
+from addon.core import probe_reference as pr  # noqa: E402
+from addon.core.env import bake, hdri, lights  # noqa: E402
+from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from tools.fit_lookup_mix import LIGHTS_K, TRAIN  # noqa: E402
+
+CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
+ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
+WIDENS = (0.0, 0.5, 1.0, 2.0)
+F1 = (1.0, 1.0, 1.0)
+
+
+def main():
+    normals, _, _, inter = pr.probe_pixels(24)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    per_rough, per_widen = {}, {}
+    for name in TRAIN:
+        path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env, _ = hdri.prepare(path)
+        for cap in CAPS_DEG:
+            spread = None if cap is None else np.radians(cap)
+            ext = lights.extract_lights(env, LIGHTS_K, bake.DEFAULT_LIGHTS, max_spread=spread)
+            arr = light_shading.lights_array(ext.lights, bake.DEFAULT_LIGHTS)
+            for rough in ROUGH:
+                ref = pr.single_scatter(env, normals, rough, F1, F1)[inter]
+                res = pr.single_scatter(ext.residual, normals, rough, F1, F1)[inter]
+                for widen in WIDENS:
+                    lit = light_shading.shade(arr, normals, view, rough, F1, F1, widen=widen)
+                    err = 100 * np.linalg.norm(lit[inter] + res - ref) / np.linalg.norm(ref)
+                    if widen == light_shading.WIDEN:
+                        per_rough.setdefault((cap, rough), []).append(err)
+                    if rough <= 0.3:
+                        per_widen.setdefault((cap, widen), []).append(err)
+        print(f"{name} done", file=sys.stderr, flush=True)
+
+    def cell(v):
+        return f"{np.median(v):.2f} / {np.max(v):.1f}"
+
+    label = {c: "no limit" if c is None else f"{c:g} deg" for c in CAPS_DEG}
+    print(f"Per spread limit and roughness (WIDEN {light_shading.WIDEN:g}), relL2 median / max:")
+    print("| lights from | " + " | ".join(f"rough {r:g}" for r in ROUGH) + " |")
+    print("|---|" + "---:|" * len(ROUGH))
+    for cap in CAPS_DEG:
+        print(f"| {label[cap]} | " + " | ".join(cell(per_rough[(cap, r)]) for r in ROUGH) + " |")
+    print("\nPer spread limit and WIDEN, rough 0.1-0.3, relL2 median / max:")
+    print("| lights from | " + " | ".join(f"WIDEN {w:g}" for w in WIDENS) + " |")
+    print("|---|" + "---:|" * len(WIDENS))
+    for cap in CAPS_DEG:
+        print(f"| {label[cap]} | " + " | ".join(cell(per_widen[(cap, w)]) for w in WIDENS) + " |")
+
+
+if __name__ == "__main__":
+    main()
