@@ -139,15 +139,17 @@ def _level_index(g, x, nodes):
     return t
 
 
-def _specular_atlas(g, rough, refl_dir, lay):
+def _specular_atlas(g, rough, refl_dir, lay, t=None):
     """P(R; rough) from the level atlas: the two nearest levels, exact manual bilinear each.
 
     The tile of level l comes from the directory image (Closest): (x0, y0, width, height).
+    t: the level coordinate of rough, when the caller has it (_level_index).
     """
     nodes = list(lay["specular_rough"])
     count = len(nodes)
     atlas = lay["specular_atlas"]
-    t = _level_index(g, rough, nodes) if count > 1 else 0.0
+    if t is None:
+        t = _level_index(g, rough, nodes) if count > 1 else 0.0
     l0 = g.math("MINIMUM", g.math("FLOOR", t), float(max(count - 2, 0)))
     frac = g.math("SUBTRACT", t, l0)
     uv = g.group(equirect_taps.build_uv(), Direction=refl_dir)
@@ -208,10 +210,17 @@ GATE_LO = 0.3
 GATE_SPAN = 0.25
 
 
-def _fitted_pair(g, table, mu, rough, n, refl_dir, lay):
+def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu_o) P(normalize(lerp(n, R, t_ik));
     clamp(s_ik rough)): the fitted mixtures of the two table rows around rough, each read at
-    its own row (linear in mu_o only) from "lut:<table>" (lookup_mix.table_image, predict)."""
+    its own row (linear in mu_o only) from "lut:<table>" (lookup_mix.table_image, predict).
+
+    Returns (prefiltered, gates): gates[j] = sum over the lookups of their weight times
+    clamp(c_k - m_j + 1, 0, 1), c_k the lookup's level coordinate and m_j = from_levels[j] (a
+    socket): the share of the level weights on levels without light j (lookup_mix.light_gates).
+    """
+    nodes = list(lay["specular_rough"])
+    gates = [None] * len(from_levels)
     shape = lay["lut"][table]
     n_rows, n_mu = shape[0], lay["lut"]["mix_n_mu"]
     t_row = g.math("MULTIPLY", rough, float(n_rows - 1))
@@ -235,14 +244,35 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay):
                 label=f"lookup {int(dr)}{k} direction",
             )
             r_k = g.math("MULTIPLY", s, rough, clamp=True)
-            term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay), scale=w)
+            c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
+            term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay, t=c_k), scale=w)
             total = term if total is None else g.vmath("ADD", total, term)
+            if from_levels:
+                share = frac if dr else g.math("SUBTRACT", 1.0, frac)
+                w_eff = g.math("MULTIPLY", w, share)
+                for j, m_j in enumerate(from_levels):
+                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
+                    part = g.math("MULTIPLY", w_eff, on)
+                    gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
         rows.append(total)
-    return g.mix(frac, rows[0], rows[1])
+    return g.mix(frac, rows[0], rows[1]), gates
 
 
-def _lights(g, n, v, nv, rough, r_c, g_c, count):
-    """Sum of the bake's lights ("env:lights": 2 texels per light) through .IW Light."""
+def _light_texels(g, count):
+    """[(direction, spread, power, from level)] of the bake's lights ("env:lights": 2 texels
+    per light, node_images.lights_image)."""
+    out = []
+    for j in range(count):
+        u0 = (2 * j + 0.5) / (2 * count)
+        u1 = (2 * j + 1.5) / (2 * count)
+        ldir, spread = g.image("env:lights", g.combine_xyz(u0, 0.5), label=f"light {j} dir")
+        power, from_level = g.image("env:lights", g.combine_xyz(u1, 0.5), label=f"light {j} power")
+        out.append((ldir, spread, power, from_level))
+    return out
+
+
+def _lights(g, n, v, nv, rough, r_c, g_c, texels, gates):
+    """Sum of gates[j] x light j through .IW Light (texels: _light_texels)."""
     sub = light.build()
     alpha = g.math("MULTIPLY", rough, rough)
     a = g.math("MAXIMUM", alpha, light.ALPHA_MIN)
@@ -250,11 +280,7 @@ def _lights(g, n, v, nv, rough, r_c, g_c, count):
     ior, nk2 = light.ior_terms(g, g.separate_color(r_c), g.separate_color(g_c))
     nv_c = g.math("MAXIMUM", nv, light.MU_MIN)
     total = None
-    for j in range(count):
-        u0 = (2 * j + 0.5) / (2 * count)
-        u1 = (2 * j + 1.5) / (2 * count)
-        ldir, spread = g.image("env:lights", g.combine_xyz(u0, 0.5), label=f"light {j} dir")
-        power, _ = g.image("env:lights", g.combine_xyz(u1, 0.5), label=f"light {j} power")
+    for j, ((ldir, spread, power, _), gate) in enumerate(zip(texels, gates, strict=True)):
         out = g.group(
             sub,
             label=f"light {j}",
@@ -266,6 +292,7 @@ def _lights(g, n, v, nv, rough, r_c, g_c, count):
             Spread=spread,
             Power=power,
         )["Color"]
+        out = g.vmath("SCALE", out, scale=gate, label=f"light {j} gated")
         total = out if total is None else g.vmath("ADD", total, out)
     return total
 
@@ -418,7 +445,17 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
         if lay.get("specular_sampling", "atlas") != "atlas":
             raise ValueError(f"lookup {lookup!r} needs the atlas sampling")
         table = "mix_full" if lookup == "fitted" else "mix_residual"
-        prefiltered = _fitted_pair(g, table, mu, rough, n, refl_dir, lay)
+        texels = []
+        if lookup == "lights":
+            count = int(lay.get("lights", 0))
+            if count < 1:
+                raise ValueError(
+                    "lookup 'lights' needs a bake with extracted lights (layout 'lights')"
+                )
+            texels = _light_texels(g, count)
+        prefiltered, gates = _fitted_pair(
+            g, table, mu, rough, n, refl_dir, lay, [t[3] for t in texels]
+        )
     elif lay.get("specular_sampling", "atlas") == "atlas":
         prefiltered = _specular_atlas(g, rough, refl_dir, lay)
     else:
@@ -429,10 +466,7 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
     single = g.vmath("MULTIPLY", prefiltered, e_f)
     if lookup == "lights":
-        count = int(lay.get("lights", 0))
-        if count < 1:
-            raise ValueError("lookup 'lights' needs a bake with extracted lights (layout 'lights')")
-        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, count))
+        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, texels, gates))
 
     uv = g.group(equirect_taps.build_uv(), Direction=n) if set(terms) - {"single"} else None
     multiple = diffuse = None

@@ -1,6 +1,7 @@
 """Rung 5's lights: extraction spread, the bake with lights, and the exact BRDF of a light
 against the project's independent reference (probe_reference.single_scatter)."""
 
+import dataclasses
 import tempfile
 
 import numpy as np
@@ -55,7 +56,11 @@ def test_bake_with_lights_keeps_the_residual_in_the_levels_and_round_trips():
     cfg = bake.EnvConfig(lights_max=4, specular_levels=3, specular_heights=(16, 16))
     b = bake.bake_environment(env, cfg)
     residual = lights.extract_lights(env, 10.0, 4).residual
-    assert b.lights.shape == (4, 8) and b.lights[0, 4:7].max() > 0 and not b.lights[1:].any()
+    assert (
+        b.lights.shape == (4, light_shading.COLUMNS)
+        and b.lights[0, 4:7].max() > 0
+        and not b.lights[1:].any()
+    )
     np.testing.assert_array_equal(b.specular[0], residual)  # level 0: the residual itself
     full = bake.bake_environment(env, bake.EnvConfig(specular_levels=3, specular_heights=(16, 16)))
     assert full.lights is None
@@ -65,3 +70,70 @@ def test_bake_with_lights_keeps_the_residual_in_the_levels_and_round_trips():
         b.write(tmp)
         back = bake.EnvBake.load(tmp)
     np.testing.assert_allclose(back.lights, b.lights)
+
+
+def _sun_and_disc_env(h=128, radius_deg=6.0):
+    """A dim sky, a one-texel sun and a bright disc (spread = radius / sqrt 2 = 4.2 degrees)."""
+    env = _sun_env(h=h, row=30, col=60, value=5000.0) + np.float32(0.5)
+    d = equirect.directions(h, 2 * h)
+    centre = np.array([-0.4, 0.6, 0.3])
+    disc = (d @ (centre / np.linalg.norm(centre))) > np.cos(np.radians(radius_deg))
+    return env + np.where(disc[..., None], np.float32(40.0), np.float32(0.0))
+
+
+SCHEDULED = bake.EnvConfig(
+    lights_max=3,
+    lights_wide_deg=30.0,
+    lights_wide_ratio=2.0,
+    specular_levels=5,
+    specular_heights=(32, 32, 16, 16),
+    specular_tail=0.0,
+)
+
+
+def test_light_from_levels_follow_the_lobe_width():
+    """Compact lights leave every level; a wider one leaves the levels whose alpha is at least
+    lights_wide_ratio x its spread (none of them: it stays everywhere)."""
+    rough = [0.0, 0.25, 0.5, 0.75, 1.0]  # alpha 0, 0.0625, 0.25, 0.5625, 1
+    got = bake.light_from_levels(np.radians([0.5, 1.0, 1.5, 4.0, 20.0, 60.0]), rough, SCHEDULED)
+    assert got == [0, 0, 1, 2, 4, 5]
+
+
+def test_a_scheduled_light_stays_in_the_levels_below_its_from_level():
+    """The bake takes light j out of levels m_j and up only: at every level the level's energy
+    plus the power of the lights taken out of it is the whole environment's level energy."""
+    env = _sun_and_disc_env()
+    b = bake.bake_environment(env, SCHEDULED)
+    full = bake.bake_environment(env, dataclasses.replace(SCHEDULED, lights_max=0))
+    arr = light_shading.as_array(b.lights)
+    m = arr[:, light_shading.FROM_LEVEL]
+    assert arr[0, 3] < np.radians(1.0) and m[0] == 0  # the sun: out of every level
+    assert arr[1, 3] == pytest.approx(np.radians(6.0 / np.sqrt(2)), rel=0.05) and m[1] == 2
+    for lev, (img, ref) in enumerate(zip(b.specular, full.specular, strict=True)):
+        om = equirect.solid_angles(*img.shape[:2])[..., None]
+        taken = arr[m <= lev, 4:7].sum(0)
+        np.testing.assert_allclose(
+            (img * om).sum((0, 1)) + taken, (ref * om).sum((0, 1)), rtol=0.01
+        )
+        h = img.shape[0]
+        at_disc = (equirect.directions(h, 2 * h) @ arr[1, :3]).argmax()
+        ratio = img.reshape(-1, 3)[at_disc] / ref.reshape(-1, 3)[at_disc]
+        assert np.all(ratio > 0.97) if lev < 2 else np.all(ratio < 0.9), (lev, ratio)
+
+
+def test_light_gates_are_the_lookups_level_shares():
+    """light_gates: 1 for a light out of every level, 0 for one in every level, and for the
+    plain lookup (the mirror table) the level weight on levels >= m_j."""
+    from addon.core import lookup_mix
+
+    mu = np.linspace(0.05, 1.0, 40)
+    level_rough = [0.0, 0.25, 0.5, 0.75, 1.0]
+    table = lookup_mix.load()["residual"]
+    for rough in (0.0, 0.3, 0.62, 1.0):
+        g = lookup_mix.light_gates(table, mu, rough, level_rough, [0, 5, 2])
+        np.testing.assert_allclose(g[:, 0], 1.0, atol=1e-12)
+        np.testing.assert_allclose(g[:, 1], 0.0, atol=1e-12)
+        assert np.all((g[:, 2] >= -1e-12) & (g[:, 2] <= 1 + 1e-12))
+        plain = lookup_mix.light_gates(lookup_mix.mirror_table(), mu, rough, level_rough, [2])
+        want = np.clip(np.interp(rough, level_rough, range(5)) - 1.0, 0.0, 1.0)
+        np.testing.assert_allclose(plain[:, 0], want, atol=1e-12)

@@ -361,17 +361,21 @@ def test_specular_atlas_is_shelf_packed():
     assert covered.max() == 1
 
 
-def _lit_setup(seed=21):
-    """The stand-in bake plus two lights (light_shading.lights_array rows) and its images."""
+def _lit_setup(seed=21, from_level=(0, 3)):
+    """The stand-in bake plus two lights (light_shading.lights_array rows) and its images; the
+    softbox is scheduled (taken out of levels 3 and up only), so rung 5 gates it."""
+    from addon.core import light_shading
+
     bake = make_bake()
     rng = seeded_rng(seed)
     dirs = rng.normal(size=(2, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    bake.lights = np.zeros((2, 8))
+    bake.lights = np.zeros((2, light_shading.COLUMNS))
     bake.lights[:, :3] = dirs
     bake.lights[:, 3] = (0.01, 0.2)  # spread (rad): a sun, a softbox
     bake.lights[:, 4:7] = rng.uniform(1.0, 30.0, (2, 3))
     bake.lights[:, 7] = (1e-4, 0.1)
+    bake.lights[:, light_shading.FROM_LEVEL] = from_level
     images, layout = node_images.node_images(bake)
     return bake, images, layout
 
@@ -400,9 +404,9 @@ def test_light_subgroup_is_the_exact_brdf():
     """The lights' share of the node group equals light_shading.shade (both exact formulas)."""
     from addon.core import light_shading
 
-    bake, images, layout = _lit_setup()
+    bake, images, layout = _lit_setup(from_level=(0, 0))  # ungated: every gate is 1
     dark = dict(images)
-    dark["env:lights"] = node_images.lights_image(bake.lights * [1, 1, 1, 1, 0, 0, 0, 1])
+    dark["env:lights"] = node_images.lights_image(bake.lights * [1, 1, 1, 1, 0, 0, 0, 1, 1])
     graph = imageworks_ibl.build(layout, lookup="lights")
     n, v = random_points(300, seed=4)
     for name in ("gold", "semiconductor", "dielectric"):

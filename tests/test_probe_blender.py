@@ -112,9 +112,12 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
 
 def lit_bake():
     """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5."""
+    from addon.core import light_shading
+
     b = smooth_bake()
     d = np.array([[0.3, -0.8, 0.52], [-0.6, -0.3, -0.74]])
-    b.lights = np.zeros((2, 8))
+    b.lights = np.zeros((2, light_shading.COLUMNS))
+    b.lights[:, light_shading.FROM_LEVEL] = (0, 2)  # the second is scheduled: gated
     b.lights[:, :3] = d / np.linalg.norm(d, axis=1, keepdims=True)
     b.lights[:, 3] = (0.02, 0.15)  # spread (rad)
     b.lights[:, 4:7] = ((5.0, 4.0, 3.0), (1.0, 2.0, 0.5))

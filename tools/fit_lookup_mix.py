@@ -31,7 +31,7 @@ from addon.core import light_shading, lookup_mix, split_model  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri, lights  # noqa: E402
+from addon.core.env import hdri  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 
 TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
@@ -48,47 +48,61 @@ def _path(name):
 
 
 class Scene:
-    """One HDRI: the working image, its residual, both bakes and the probe's geometry."""
+    """One HDRI: the working image, both bakes (whole / lights taken out) and the probe."""
 
-    def __init__(self, name, size=SIZE):
+    def __init__(self, name, size=SIZE, config=None):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.env, _ = hdri.prepare(_path(name))
             self.full = env_bake.bake_environment(self.env)
-            self.lit = env_bake.bake_environment(
-                self.env, env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K)
-            )
-        cap = np.radians(env_bake.EnvConfig().lights_max_spread_deg)
-        self.residual = lights.extract_lights(
-            self.env, LIGHTS_K, LIGHTS_MAX, max_spread=cap
-        ).residual
+            self.lit = env_bake.bake_environment(self.env, config or lights_config())
+        self.lights = light_shading.as_array(self.lit.lights)
         self.name = name
         self.normals, _, _, self.interior = pr.probe_pixels(size)
         _, _, self.mu = pr.local_frames(self.normals)
         self.refl = 2.0 * self.mu[:, None] * self.normals - pr.VIEW[None, :]
         self.view = np.broadcast_to(pr.VIEW, self.normals.shape)
         self._ref = {}
+        self._each = {}
 
-    def mix(self, which):
+    def from_level(self):
+        return self.lights[:, light_shading.FROM_LEVEL]
+
+    def each_light(self, rough):
+        """(L, P, 3) every light's exact single scatter (F = 1) at the pixels' roughness."""
+        if rough not in self._each:
+            self._each[rough] = light_shading.shade(
+                self.lights, self.normals, self.view, rough, F1, F1, each=True
+            )
+        return self._each[rough]
+
+    def mix(self, which, rough=None):
+        """level_mix(x, d) of the whole bake; for "residual" the lit bake's levels plus, over
+        E, the lights those levels leave out (light_shading's gate per lookup), so a lookup
+        column of the fit carries its own share of the lights."""
         bake = self.full if which == "full" else self.lit
-        return lambda rough, d: split_model.level_mix(bake.specular, bake.specular_rough, rough, d)
+        if which == "full":
+            return lambda x, d: split_model.level_mix(bake.specular, bake.specular_rough, x, d)
+        each = self.each_light(rough) / self.e(rough)[None, :, None]
 
-    def ref(self, which, rough):
-        key = (which, rough)
-        if key not in self._ref:
-            env = self.env if which == "full" else self.residual
-            self._ref[key] = pr.single_scatter(env, self.normals, rough, *([F1] * 2))
-        return self._ref[key]
+        def mixed(x, d):
+            share = lookup_mix.level_share(x, bake.specular_rough, self.from_level())  # (P, L)
+            levels = split_model.level_mix(bake.specular, bake.specular_rough, x, d)
+            return levels + np.einsum("pl,lpc->pc", share, each)
 
-    def lights_part(self, rough):
-        return light_shading.shade(self.lit.lights, self.normals, self.view, rough, F1, F1)
+        return mixed
+
+    def ref(self, rough):
+        if rough not in self._ref:
+            self._ref[rough] = pr.single_scatter(self.env, self.normals, rough, *([F1] * 2))
+        return self._ref[rough]
 
     def e(self, rough):
         p = self.mu.size
         return albedo_ss(self.mu, rough, np.ones((p, 3)), np.ones((p, 3)))[:, 0]
 
     def case(self, which, rough):
-        y = self.ref(which, rough)[self.interior].ravel()
+        y = self.ref(rough)[self.interior].ravel()
         return SimpleNamespace(
             normals=self.normals,
             refl=self.refl,
@@ -97,42 +111,54 @@ class Scene:
             interior=self.interior,
             y=y,
             scale=lookup_mix.fit_weights(y),
-            level_mix=self.mix(which),
+            level_mix=self.mix(which, rough),
         )
 
     def metrics(self, approx, rough):
         a = approx[self.interior]
-        b = (self.ref("full", rough))[self.interior]
+        b = self.ref(rough)[self.interior]
         rel = np.linalg.norm(a - b) / np.linalg.norm(b)
         mre = np.mean(np.abs(a - b) / (np.abs(b) + 1e-3 * np.mean(b)))
         return 100 * float(rel), 100 * float(mre)
 
     def rungs(self, tables, rough):
         e = self.e(rough)[:, None]
-        plain = e * self.mix("full")(np.full(self.mu.shape, rough), self.refl)
+        rough_p = np.full(self.mu.shape, rough)
+        plain = e * self.mix("full")(rough_p, self.refl)
         fit = e * lookup_mix.predict(
             self.mix("full"), self.normals, self.refl, self.mu, rough, tables["full"]
         )
-        res_plain = e * self.mix("residual")(np.full(self.mu.shape, rough), self.refl)
+        res = self.mix("residual", rough)
+        res_plain = e * res(rough_p, self.refl)
         res_fit = e * lookup_mix.predict(
-            self.mix("residual"), self.normals, self.refl, self.mu, rough, tables["residual"]
+            res, self.normals, self.refl, self.mu, rough, tables["residual"]
         )
-        lit = self.lights_part(rough)
         return {
             "plain": self.metrics(plain, rough),
             "fit2": self.metrics(fit, rough),
-            "lights+plain": self.metrics(lit + res_plain, rough),
-            "lights+fit2": self.metrics(lit + res_fit, rough),
+            "lights+plain": self.metrics(res_plain, rough),
+            "lights+fit2": self.metrics(res_fit, rough),
         }
 
 
-def fit_tables(scenes):
+#: EnvConfig fields the command line overrides (experiments: --wide-deg, --wide-ratio).
+LIGHTS_OVERRIDES = {}
+
+
+def lights_config():
+    """The bake of rung 5 (bake.DEFAULT_LIGHTS lights, EnvConfig's defaults otherwise)."""
+    return env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K, **LIGHTS_OVERRIDES)
+
+
+def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None):
+    """Fit tables `names` (rows: the roughness nodes to fit, None = all; the others come from
+    `start`, default the plain lookup)."""
     tables = {}
     report = {}
-    for which in lookup_mix.NAMES:
-        table = lookup_mix.mirror_table()
+    for which in names:
+        table = lookup_mix.mirror_table() if start is None else start[which]
         for i, rough in enumerate(lookup_mix.ROUGH_NODES):
-            if rough == 0.0:
+            if rough == 0.0 or (rows is not None and round(rough, 3) not in rows):
                 continue  # a mirror: the plain lookup is exact
             cases = [s.case(which, rough) for s in scenes]
             keys, w, rss, yy = lookup_mix.fit_row(cases, rough)
@@ -157,13 +183,34 @@ def main():
     ap.add_argument(
         "--eval-only", action="store_true", help="measure the shipped tables, fit nothing"
     )
+    ap.add_argument("--wide-deg", type=float, help="EnvConfig.lights_wide_deg (experiments)")
+    ap.add_argument("--wide-ratio", type=float, help="EnvConfig.lights_wide_ratio")
+    ap.add_argument(
+        "--rows",
+        help="refit only these roughness rows of the residual table, "
+        "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
+    )
+    ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
     args = ap.parse_args()
+    global LIGHTS_OVERRIDES, EVAL_ROUGH
+    if args.wide_deg is not None:
+        LIGHTS_OVERRIDES["lights_wide_deg"] = args.wide_deg
+    if args.wide_ratio is not None:
+        LIGHTS_OVERRIDES["lights_wide_ratio"] = args.wide_ratio
+    if args.eval_rough:
+        EVAL_ROUGH = tuple(float(x) for x in args.eval_rough.split(","))
     t0 = time.time()
     if args.eval_only:
         evaluate(lookup_mix.load(path=args.out), args.size)
         return
     train = [Scene(n, args.size) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+    if args.rows:
+        rows = {round(float(x), 3) for x in args.rows.split(",")}
+        tables, report = fit_tables(train, ("residual",), rows, start=lookup_mix.load())
+        tables["full"] = lookup_mix.load()["full"]
+        evaluate(tables, args.size)
+        return
     tables, report = fit_tables(train)
     meta = {
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py",

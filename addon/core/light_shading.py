@@ -15,8 +15,14 @@ widening it (Karis 2013's sphere-light idea): alpha_j^2 = alpha^2 + WIDEN sigma_
 normalised at the widened alpha (so the light's energy is kept). WIDEN is chosen by measurement
 (tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md).
 
+Lights scheduled by roughness (bake.EnvConfig.lights_wide_deg): a light j is taken out of the
+specular levels from level index m_j on (its "from level"; 0 for a compact light, taken out of
+every level); the levels below keep it. A pixel reads levels through its lookups, so light j is
+shaded exactly with the gate g_j = the share of the lookups' level weights that fall on levels
+>= m_j (lookup_mix.light_gates): the lights' energy is counted once whatever the roughness.
+
 Layout of the node image "env:lights" (node_images.lights_image): 2 texels per light,
-(l_x, l_y, l_z, sigma) and (Phi_r, Phi_g, Phi_b, solid angle); unused lights have Phi = 0.
+(l_x, l_y, l_z, sigma) and (Phi_r, Phi_g, Phi_b, m_j); unused lights have Phi = 0.
 """
 
 from __future__ import annotations
@@ -30,17 +36,35 @@ from .fresnel import fresnel_artistic
 WIDEN = 0.5
 #: Texels per light in the node image.
 TEXELS_PER_LIGHT = 2
+#: Columns of a lights array: direction (3), spread (rad), RGB power (3), solid angle (sr),
+#: from level m_j (the first specular level the light is taken out of).
+COLUMNS = 9
+FROM_LEVEL = 8
 
 
-def lights_array(lights, max_lights):
-    """(max_lights, 8) float64: direction, spread (rad), RGB power, solid angle per light."""
-    out = np.zeros((int(max_lights), 8))
+def lights_array(lights, max_lights, from_level=None):
+    """(max_lights, COLUMNS) float64: direction, spread (rad), RGB power, solid angle and from
+    level (default 0: out of every level) per light."""
+    out = np.zeros((int(max_lights), COLUMNS))
     for j, light in enumerate(list(lights)[: int(max_lights)]):
         out[j, :3] = light.direction
         out[j, 3] = light.spread
         out[j, 4:7] = light.power
         out[j, 7] = light.solid_angle
+        out[j, FROM_LEVEL] = 0.0 if from_level is None else float(from_level[j])
     return out
+
+
+def as_array(lights):
+    """(L, COLUMNS) float64 from a lights array; 8-column arrays (bakes before the roughness
+    schedule) get from level 0: their lights were out of every level."""
+    arr = np.asarray(lights, np.float64)
+    arr = arr.reshape(-1, arr.shape[-1] if arr.ndim == 2 else COLUMNS)
+    if arr.shape[1] == COLUMNS - 1:
+        arr = np.concatenate([arr, np.zeros((arr.shape[0], 1))], axis=1)
+    if arr.shape[1] != COLUMNS:
+        raise ValueError(f"a lights array has {COLUMNS} columns, got shape {arr.shape}")
+    return arr
 
 
 def widened_alpha(alpha, spread, widen=WIDEN):
@@ -48,10 +72,11 @@ def widened_alpha(alpha, spread, widen=WIDEN):
     return np.minimum(np.sqrt(np.square(alpha) + widen * np.square(spread)), 1.0)
 
 
-def shade(lights, normals, view, rough, r, g, widen=WIDEN):
-    """Sum over lights of L_j: (P, 3). lights: (L, 8) (lights_array); normals, view: (P, 3)
-    unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3)."""
-    lights = np.asarray(lights, np.float64).reshape(-1, 8)
+def shade(lights, normals, view, rough, r, g, widen=WIDEN, gates=None, each=False):
+    """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
+    (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
+    gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated."""
+    lights = as_array(lights)
     n = np.asarray(normals, np.float64)
     v = np.asarray(view, np.float64)
     p = n.shape[0]
@@ -61,7 +86,10 @@ def shade(lights, normals, view, rough, r, g, widen=WIDEN):
     g = np.broadcast_to(np.asarray(g, np.float64), (p, 3))
     nv = np.maximum(np.sum(n * v, -1), ggx.MU_MIN)
     out = np.zeros((p, 3))
-    for d, spread, power in zip(lights[:, :3], lights[:, 3], lights[:, 4:7], strict=True):
+    per = np.zeros((lights.shape[0], p, 3))
+    for j, (d, spread, power) in enumerate(
+        zip(lights[:, :3], lights[:, 3], lights[:, 4:7], strict=True)
+    ):
         if not np.any(power > 0.0):
             continue
         nl = n @ d
@@ -73,5 +101,6 @@ def shade(lights, normals, view, rough, r, g, widen=WIDEN):
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
         f = fresnel_artistic(vh[:, None], r, g)
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)
-        out += scale[:, None] * f * power[None, :]
-    return out
+        per[j] = scale[:, None] * f * power[None, :]
+        out += per[j] if gates is None else gates[:, j, None] * per[j]
+    return per if each else out

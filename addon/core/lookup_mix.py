@@ -93,27 +93,51 @@ def rows_at(table, rough):
     return i0, t - i0
 
 
-def predict(level_mix, normals, refl, mu, rough, table):
-    """(1 - f) M_i0 + f M_i0+1: the mixtures of the two rows around each pixel's roughness,
-    M_i = sum_k w_ik(mu) P(d_ik; clamp(s_ik rough)), blended linearly in rough (each row's
-    lookups keep their own directions and widths: interpolating t and s between rows that
-    chose different lookups would make lookups nobody fitted). (P, 3).
-    level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels."""
+def _mixture(table, mu, rough, sample):
+    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik, clamp(s_ik rough))."""
     rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
     keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
     i0, f = rows_at(table, rough)
     hm = hat(mu, table["mu"])  # (P, M)
-    out = np.zeros(normals.shape)
+    out = 0.0
     for dr, share in ((0, 1.0 - f), (1, f)):
         row = i0 + dr
         for k in range(K):
             wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
             if not np.any(wk != 0.0):
                 continue
-            d = lerp_dirs(normals, refl, keys[row, k, 0])
             x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)
-            out += wk[:, None] * level_mix(x, d)
+            out = out + wk[:, None] * sample(keys[row, k, 0], x)
     return out
+
+
+def predict(level_mix, normals, refl, mu, rough, table):
+    """(1 - f) M_i0 + f M_i0+1: the mixtures of the two rows around each pixel's roughness,
+    M_i = sum_k w_ik(mu) P(d_ik; clamp(s_ik rough)), blended linearly in rough (each row's
+    lookups keep their own directions and widths: interpolating t and s between rows that
+    chose different lookups would make lookups nobody fitted). (P, 3).
+    level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels."""
+    out = _mixture(table, mu, rough, lambda t, x: level_mix(x, lerp_dirs(normals, refl, t)))
+    return out if np.ndim(out) else np.zeros(np.shape(normals))
+
+
+def light_gates(table, mu, rough, level_rough, from_level):
+    """(P, L) gates g_j of scheduled lights (light_shading): the share of the mixture's level
+    weights on levels >= from_level[j]. A lookup at roughness x reads levels floor(c), floor(c)
+    + 1 with weights 1 - fract(c), fract(c), c = the level coordinate of x on level_rough (the
+    baked levels' roughness, linear between them, clamped), so its share is
+    clamp(c - m_j + 1, 0, 1)."""
+    out = _mixture(table, mu, rough, lambda t, x: level_share(x, level_rough, from_level))
+    return out if np.ndim(out) else np.zeros((np.size(mu), np.size(from_level)))
+
+
+def level_share(x, level_rough, from_level):
+    """(P, L) clamp(c(x) - m_j + 1, 0, 1): the level weight a lookup at roughness x (P,) puts
+    on levels >= from_level[j] (light_gates for one lookup)."""
+    nodes = np.asarray(level_rough, np.float64)
+    c = np.interp(np.asarray(x, np.float64), nodes, np.arange(nodes.size, dtype=np.float64))
+    m = np.asarray(from_level, np.float64).reshape(1, -1)
+    return np.clip(np.reshape(c, (-1, 1)) - m + 1.0, 0.0, 1.0)
 
 
 #: Floor of the relative term's denominator, as a fraction of the case's mean (fit_weights).

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ef_basis, lookup_mix, luts
+from . import ef_basis, light_shading, lookup_mix, luts
 
 
 class LayoutError(ValueError):
@@ -124,10 +124,11 @@ def specular_atlas(levels):
 
 
 def lights_image(lights):
-    """(1, 2 L, 4) float32: texel 2j = (direction, spread), 2j + 1 = (RGB power, solid angle)
-    of light j (light_shading.lights_array rows)."""
-    arr = np.asarray(lights, np.float64).reshape(-1, 8)
-    return arr.reshape(1, 2 * arr.shape[0], 4).astype(np.float32)
+    """(1, 2 L, 4) float32: texel 2j = (direction, spread), 2j + 1 = (RGB power, from level)
+    of light j (light_shading.lights_array rows; the solid angle is not read by the group)."""
+    arr = light_shading.as_array(lights)
+    cols = [0, 1, 2, 3, 4, 5, 6, light_shading.FROM_LEVEL]
+    return arr[:, cols].reshape(1, 2 * arr.shape[0], 4).astype(np.float32)
 
 
 def env_images(bake, specular_sampling="atlas"):

@@ -114,7 +114,11 @@ def radiance(
     if lookup == "lights":
         if getattr(bake, "lights", None) is None:
             raise ValueError("lookup 'lights' needs a bake with extracted lights")
-        out += light_shading.shade(bake.lights, n, v, rough, r, g)
+        arr = light_shading.as_array(bake.lights)
+        gates = lookup_mix.light_gates(
+            table, mu, rough, bake.specular_rough, arr[:, light_shading.FROM_LEVEL]
+        )
+        out += light_shading.shade(arr, n, v, rough, r, g, gates=gates)
     if variant == "improved":
         out += rho * (1.0 - g) * (1.0 - parts["D0"]) * q
     elif variant == "conventional":

@@ -75,6 +75,12 @@ class EnvConfig:
     #: residual at rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2 0.89 / 0.46 / 0.14% with
     #: 1 degree, 6.8 / 0.93 / 0.18% without a limit; docs/beyond_split_sum.md).
     lights_max_spread_deg: float = 1.0
+    #: Roughness schedule for wider regions (light_shading): a region of spread sigma up to
+    #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
+    #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
+    #: keep it and the node group gates its exact shading off by the same level weights.
+    lights_wide_deg: float = 0.0
+    lights_wide_ratio: float = 2.0
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -212,6 +218,22 @@ def source_sha256(source):
     return exr.array_sha256(np.asarray(source, dtype=np.float32))
 
 
+def light_from_levels(spreads, level_rough, config=EnvConfig()):
+    """From level m_j of each light (light_shading): 0 for a compact light (spread at most
+    lights_max_spread_deg), else the first level whose alpha = rough^2 is at least
+    lights_wide_ratio x spread (len(level_rough) if none: the light stays in every level)."""
+    compact = np.radians(config.lights_max_spread_deg)
+    alphas = np.square(np.asarray(level_rough, np.float64))
+    out = []
+    for spread in spreads:
+        if spread <= compact:
+            out.append(0)
+            continue
+        hits = np.nonzero(alphas >= config.lights_wide_ratio * spread - 1e-12)[0]
+        out.append(int(hits[0]) if hits.size else len(alphas))
+    return out
+
+
 def bake_terms(image, config=EnvConfig(), progress=None):
     """Bake every term from a prepared working image (2:1, power-of-two width, sanitised)."""
     cfg = config
@@ -219,18 +241,6 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     if progress:
         progress(f"{lights.count} bright texels handled as exact point lights")
     pyr = hdri_mod.pyramid(residual)
-    spec_image, spec_pyr, spec_bright, extracted = image, pyr, lights, None
-    if cfg.lights_max > 0:
-        ext = lights_mod.extract_lights(
-            image, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_max_spread_deg)
-        )
-        extracted = light_shading.lights_array(ext.lights, cfg.lights_max)
-        spec_image = ext.residual
-        spec_res, spec_bright = bright_mod.split(spec_image, cfg.bright_tau, cfg.bright_max)
-        spec_pyr = hdri_mod.pyramid(spec_res)
-        if progress:
-            share = ext.lights_energy / max(ext.total_energy, 1e-300)
-            progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
     work_h = image.shape[0]
     levels = prefilter.plan(work_h, cfg.specular_levels, cfg.specular_heights, cfg.source_factor)
     if cfg.specular_keep is not None:
@@ -241,9 +251,47 @@ def bake_terms(image, config=EnvConfig(), progress=None):
                 f"got {cfg.specular_keep}"
             )
         levels = [levels[i] for i in keep]
-    specular = prefilter.prefilter(
-        spec_pyr, levels, progress, bright=spec_bright, level0=spec_image, tail=cfg.specular_tail
-    )
+    extracted = None
+    sources = [(list(range(len(levels))), image, pyr, lights)]  # (level indices, source...)
+    if cfg.lights_max > 0:
+        compact = np.radians(cfg.lights_max_spread_deg)
+        ext = lights_mod.extract_lights(
+            image,
+            cfg.lights_k,
+            cfg.lights_max,
+            max_spread=max(compact, np.radians(cfg.lights_wide_deg)),
+        )
+        from_level = light_from_levels(
+            [light.spread for light in ext.lights], [lv[0] for lv in levels], cfg
+        )
+        extracted = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
+        sources = []
+        for lev in range(len(levels)):
+            out_of = tuple(j for j, m in enumerate(from_level) if m <= lev)
+            if sources and sources[-1][0] == out_of:
+                sources[-1][1].append(lev)
+            else:
+                sources.append((out_of, [lev]))
+        for i, (out_of, idx) in enumerate(sources):
+            kept = [j for j in range(len(ext.lights)) if j not in out_of]
+            src = ext.residual_keeping(kept)
+            src_res, src_bright = bright_mod.split(src, cfg.bright_tau, cfg.bright_max)
+            sources[i] = (idx, src, hdri_mod.pyramid(src_res), src_bright)
+        if progress:
+            share = ext.lights_energy / max(ext.total_energy, 1e-300)
+            progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
+    specular = [None] * len(levels)
+    for idx, src, src_pyr, src_bright in sources:
+        imgs = prefilter.prefilter(
+            src_pyr,
+            [levels[i] for i in idx],
+            progress,
+            bright=src_bright,
+            level0=src,
+            tail=cfg.specular_tail,
+        )
+        for i, img in zip(idx, imgs, strict=True):
+            specular[i] = img
 
     def zonal(kernel_list, out_h, factor):
         out_h = min(int(out_h), work_h)

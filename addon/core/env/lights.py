@@ -87,6 +87,16 @@ class LightExtraction:
     n_regions: int
     clamp: str = "kept"
     extra: dict = field(default_factory=dict)
+    #: (H, W, 3) float32 excess radiance of each kept light (in the order of ``lights``).
+    excess: list = field(default_factory=list, repr=False)
+
+    def residual_keeping(self, indices):
+        """The residual with the excess of the kept lights ``indices`` put back (float32): the
+        environment with only the other lights taken out."""
+        out = np.array(self.residual, dtype=np.float32)
+        for j in indices:
+            out += self.excess[j]
+        return out
 
     @property
     def lights_fraction(self):
@@ -229,6 +239,7 @@ def extract_lights(
             )
     kept_mask = np.isin(labels, keep) if clamp == "kept" else mask
     residual = img - excess * kept_mask[..., None]
+    per_light = [(excess * (labels == r)[..., None]).astype(np.float32) for r in keep]
     excess_energy = float(np.sum(om * (excess @ LUMA)))
     lights_energy = float(sum(light.luminance_power for light in lights))
     return LightExtraction(
@@ -243,4 +254,5 @@ def extract_lights(
         n_regions=n,
         clamp=clamp,
         extra={"sanitised_components": n_bad},
+        excess=per_light,
     )
