@@ -217,7 +217,8 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
 
     Returns (prefiltered, gates): gates[j] = sum over the lookups of their weight times
     clamp(c_k - m_j + 1, 0, 1), c_k the lookup's level coordinate and m_j = from_levels[j] (a
-    socket): the share of the level weights on levels without light j (lookup_mix.light_gates).
+    function giving a socket): the share of the level weights on levels without light j
+    (lookup_mix.light_gates).
     """
     nodes = list(lay["specular_rough"])
     gates = [None] * len(from_levels)
@@ -231,10 +232,10 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
         y = g.math("DIVIDE", g.math("ADD", r0, dr), float(n_rows - 1))
         taps = channel.table_taps(g, mu, y, shape, count_x=n_mu, width=shape[1])
         total = None
-        for k in range(2):
+        for k in range(shape[1] // n_mu):  # the table's lookups per row (lookup_mix.K)
             tk = dict(taps)
             if k:
-                shift = float(n_mu) / float(shape[1])
+                shift = float(k * n_mu) / float(shape[1])
                 tk.update(U0=g.math("ADD", taps["U0"], shift), U1=g.math("ADD", taps["U1"], shift))
             col = channel.bilinear(g, f"lut:{table}", tk, f"mix {int(dr)}{k}")[0]
             t, s, w = g.separate_color(col)
@@ -251,28 +252,31 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
                 share = frac if dr else g.math("SUBTRACT", 1.0, frac)
                 w_eff = g.math("MULTIPLY", w, share)
                 for j, m_j in enumerate(from_levels):
-                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
+                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j()), 1.0, clamp=True)
                     part = g.math("MULTIPLY", w_eff, on)
                     gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
         rows.append(total)
     return g.mix(frac, rows[0], rows[1]), gates
 
 
-def _light_texels(g, count):
-    """[(direction, spread, power, from level)] of the bake's lights ("env:lights": 2 texels
-    per light, node_images.lights_image)."""
-    out = []
-    for j in range(count):
-        u0 = (2 * j + 0.5) / (2 * count)
-        u1 = (2 * j + 1.5) / (2 * count)
-        ldir, spread = g.image("env:lights", g.combine_xyz(u0, 0.5), label=f"light {j} dir")
-        power, from_level = g.image("env:lights", g.combine_xyz(u1, 0.5), label=f"light {j} power")
-        out.append((ldir, spread, power, from_level))
-    return out
+def _light_texel_u(j, count, which):
+    """u of texel `which` (0: direction and spread, 1: power and from level) of light j."""
+    return (2 * j + which + 0.5) / (2 * count)
 
 
-def _lights(g, n, v, nv, rough, r_c, g_c, texels, gates):
-    """Sum of gates[j] x light j through .IW Light (texels: _light_texels)."""
+def _light_from_levels(g, count):
+    """Per light a function returning its from level (the alpha of its power texel) from a
+    fresh image read: each use reads it again, so that no value stays alive across the
+    lookups (Cycles' SVM stack, 255 floats, is nearly full with rung 5)."""
+    return [
+        lambda j=j: g.image("env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5))[1]
+        for j in range(count)
+    ]
+
+
+def _lights(g, n, v, nv, rough, r_c, g_c, count, gates):
+    """Sum of gates[j] x light j through .IW Light ("env:lights": 2 texels per light,
+    node_images.lights_image)."""
     sub = light.build()
     alpha = g.math("MULTIPLY", rough, rough)
     a = g.math("MAXIMUM", alpha, light.ALPHA_MIN)
@@ -280,7 +284,13 @@ def _lights(g, n, v, nv, rough, r_c, g_c, texels, gates):
     ior, nk2 = light.ior_terms(g, g.separate_color(r_c), g.separate_color(g_c))
     nv_c = g.math("MAXIMUM", nv, light.MU_MIN)
     total = None
-    for j, ((ldir, spread, power, _), gate) in enumerate(zip(texels, gates, strict=True)):
+    for j, gate in enumerate(gates):
+        ldir, spread = g.image(
+            "env:lights", g.combine_xyz(_light_texel_u(j, count, 0), 0.5), label=f"light {j} dir"
+        )
+        power, _ = g.image(
+            "env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5), label=f"light {j} power"
+        )
         out = g.group(
             sub,
             label=f"light {j}",
@@ -290,9 +300,8 @@ def _lights(g, n, v, nv, rough, r_c, g_c, texels, gates):
             **{"Lambda O": lam_o, "NV": nv_c, "N": ior, "NK2": nk2},
             Direction=ldir,
             Spread=spread,
-            Power=power,
+            Power=g.vmath("SCALE", power, scale=gate, label=f"light {j} gated power"),
         )["Color"]
-        out = g.vmath("SCALE", out, scale=gate, label=f"light {j} gated")
         total = out if total is None else g.vmath("ADD", total, out)
     return total
 
@@ -445,17 +454,15 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
         if lay.get("specular_sampling", "atlas") != "atlas":
             raise ValueError(f"lookup {lookup!r} needs the atlas sampling")
         table = "mix_full" if lookup == "fitted" else "mix_residual"
-        texels = []
+        from_levels = []
         if lookup == "lights":
             count = int(lay.get("lights", 0))
             if count < 1:
                 raise ValueError(
                     "lookup 'lights' needs a bake with extracted lights (layout 'lights')"
                 )
-            texels = _light_texels(g, count)
-        prefiltered, gates = _fitted_pair(
-            g, table, mu, rough, n, refl_dir, lay, [t[3] for t in texels]
-        )
+            from_levels = _light_from_levels(g, count)
+        prefiltered, gates = _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels)
     elif lay.get("specular_sampling", "atlas") == "atlas":
         prefiltered = _specular_atlas(g, rough, refl_dir, lay)
     else:
@@ -466,7 +473,7 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
     single = g.vmath("MULTIPLY", prefiltered, e_f)
     if lookup == "lights":
-        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, texels, gates))
+        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, count, gates))
 
     uv = g.group(equirect_taps.build_uv(), Direction=n) if set(terms) - {"single"} else None
     multiple = diffuse = None

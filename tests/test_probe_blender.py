@@ -117,7 +117,7 @@ def lit_bake():
     b = smooth_bake()
     d = np.array([[0.3, -0.8, 0.52], [-0.6, -0.3, -0.74]])
     b.lights = np.zeros((2, light_shading.COLUMNS))
-    b.lights[:, light_shading.FROM_LEVEL] = (0, 2)  # the second is scheduled: gated
+    b.lights[:, light_shading.FROM_LEVEL] = (0, 3)  # the second is scheduled: gate 0.2-1
     b.lights[:, :3] = d / np.linalg.norm(d, axis=1, keepdims=True)
     b.lights[:, 3] = (0.02, 0.15)  # spread (rad)
     b.lights[:, 4:7] = ((5.0, 4.0, 3.0), (1.0, 2.0, 0.5))

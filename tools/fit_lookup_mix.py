@@ -150,18 +150,18 @@ def lights_config():
     return env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K, **LIGHTS_OVERRIDES)
 
 
-def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None):
+def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_mix.K):
     """Fit tables `names` (rows: the roughness nodes to fit, None = all; the others come from
     `start`, default the plain lookup)."""
     tables = {}
     report = {}
     for which in names:
-        table = lookup_mix.mirror_table() if start is None else start[which]
+        table = lookup_mix.mirror_table(k) if start is None else start[which]
         for i, rough in enumerate(lookup_mix.ROUGH_NODES):
             if rough == 0.0 or (rows is not None and round(rough, 3) not in rows):
                 continue  # a mirror: the plain lookup is exact
             cases = [s.case(which, rough) for s in scenes]
-            keys, w, rss, yy = lookup_mix.fit_row(cases, rough)
+            keys, w, rss, yy = lookup_mix.fit_row(cases, rough, k)
             table["keys"][i], table["weights"][i] = keys, w
             report[f"{which} {rough:.1f}"] = {
                 "keys": keys.tolist(),
@@ -190,6 +190,7 @@ def main():
         help="refit only these roughness rows of the residual table, "
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
     )
+    ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
     ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
     args = ap.parse_args()
     global LIGHTS_OVERRIDES, EVAL_ROUGH
@@ -211,7 +212,7 @@ def main():
         tables["full"] = lookup_mix.load()["full"]
         evaluate(tables, args.size)
         return
-    tables, report = fit_tables(train)
+    tables, report = fit_tables(train, k=args.k)
     meta = {
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py",
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",

@@ -41,9 +41,15 @@ def ensure_tree(idblock):
     return idblock.node_tree
 
 
-def cycles_shading_system_for_group():
-    """Value for `scene.cycles.shading_system` (True = OSL) that renders the Imageworks group."""
-    return value("cycles_group_needs_osl")
+#: Rungs whose group does not fit Cycles' SVM stack on any version: rung 5 with its lights'
+#: gates ("out of SVM stack space", renders black; bpy 5.0.1, tests/test_probe_blender.py).
+OSL_LOOKUPS = ("lights",)
+
+
+def cycles_shading_system_for_group(lookup="lights"):
+    """Value for `scene.cycles.shading_system` (True = OSL) that renders the Imageworks group
+    built with `lookup` (node_groups.imageworks_ibl.LOOKUPS; the default rung by default)."""
+    return bool(value("cycles_group_needs_osl") or lookup in OSL_LOOKUPS)
 
 
 def set_engine(scene, engine):

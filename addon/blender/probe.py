@@ -79,7 +79,13 @@ class ProbeScene:
         scene.add_camera(self.scene)
         world_image = bpy.data.images.load(os.path.abspath(hdri)) if hdri else None
         scene.set_world(self.scene, world_image)
-        scene.configure_render(self.scene, size, engine, samples)
+        scene.configure_render(
+            self.scene,
+            size,
+            engine,
+            samples,
+            package().imageworks_ibl.resolve_lookup(lookup, self.layout),
+        )
 
     def render(self, params, out):
         gn = next(n for n in self.material.node_tree.nodes if n.bl_idname == "ShaderNodeGroup")

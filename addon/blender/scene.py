@@ -70,7 +70,7 @@ def set_world(scene, hdri_image=None, strength=1.0):
     return world
 
 
-def configure_render(scene, size, engine, samples=1):
+def configure_render(scene, size, engine, samples=1, lookup="lights"):
     if size < 1:
         raise ValueError(f"--size must be a positive number of pixels, got {size}")
     if samples < 1:
@@ -102,10 +102,10 @@ def configure_render(scene, size, engine, samples=1):
         c.use_adaptive_sampling = False
         c.pixel_filter_type = "BOX"
         c.filter_width = 0.01
-        # SVM (the default, also on GPU): the group fits its 255-float stack since Q is packed
-        # by colour channel (docs/node_group.md); the test renders with SVM. 4.2's SVM compiler
-        # overflows that stack on the same group, so there it takes OSL (compat table).
-        c.shading_system = compat.cycles_shading_system_for_group()
+        # SVM (the default, also on GPU): rungs 1-4 fit its 255-float stack since Q is packed
+        # by colour channel (docs/node_group.md). Rung 5 (the lights and their gates) does
+        # not, nor does any rung with 4.2's SVM compiler: those take OSL (compat).
+        c.shading_system = compat.cycles_shading_system_for_group(lookup)
 
 
 def render(scene, path):

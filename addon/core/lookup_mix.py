@@ -8,8 +8,8 @@ R):
     L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
 
 with P the baked levels (linear in roughness between levels, as the node group reads them).
-Per roughness row rough_i (ROUGH_NODES) the two lookups (t_k, s_k) are chosen from CANDIDATES
-by greedy forward selection and their weights are piecewise linear in mu_o (hat functions on
+Per roughness row rough_i (ROUGH_NODES) the two lookups (t_k, s_k) are the best pair of
+CANDIDATES (every pair tried) and their weights are piecewise linear in mu_o (hat functions on
 MU_NODES), non-negative and summing to 1 at every mu node (so a constant environment gives
 exactly E_F: the white furnace holds), fitted by least squares against the exact model
 (probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F carries the
@@ -26,6 +26,7 @@ rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k, s_k, w_k(mu_j), 0).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 
@@ -62,12 +63,12 @@ def hat(x, nodes):
     return np.stack([np.interp(x, nodes, eye[i]) for i in range(len(nodes))], axis=-1)
 
 
-def mirror_table():
+def mirror_table(k=K):
     """The table of the plain lookup along R (t = 1, s = 1, w = 1): rung 1 as a mixture."""
-    keys = np.zeros((len(ROUGH_NODES), K, 2))
+    keys = np.zeros((len(ROUGH_NODES), k, 2))
     keys[:, :, 0] = 1.0
     keys[:, :, 1] = 1.0
-    w = np.zeros((len(ROUGH_NODES), len(MU_NODES), K))
+    w = np.zeros((len(ROUGH_NODES), len(MU_NODES), k))
     w[:, :, 0] = 1.0
     return {"rough": list(ROUGH_NODES), "mu": list(MU_NODES), "keys": keys, "weights": w}
 
@@ -75,9 +76,9 @@ def mirror_table():
 def table_image(table):
     """(n_rough, K n_mu, 4) float32 node image (Blender orientation: row 0 = rough 0)."""
     keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
-    n_r, n_mu = w.shape[:2]
-    out = np.zeros((n_r, K * n_mu, 4), np.float32)
-    for k in range(K):
+    n_r, n_mu, n_k = w.shape
+    out = np.zeros((n_r, n_k * n_mu, 4), np.float32)
+    for k in range(n_k):
         cols = slice(k * n_mu, (k + 1) * n_mu)
         out[:, cols, 0] = keys[:, k, 0][:, None]
         out[:, cols, 1] = keys[:, k, 1][:, None]
@@ -102,7 +103,7 @@ def _mixture(table, mu, rough, sample):
     out = 0.0
     for dr, share in ((0, 1.0 - f), (1, f)):
         row = i0 + dr
-        for k in range(K):
+        for k in range(keys.shape[1]):
             wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
             if not np.any(wk != 0.0):
                 continue
@@ -186,44 +187,62 @@ def _solve_sum_to_one(g, rhs, n_keys):
     return w.ravel()
 
 
-def fit_row(cases, rough):
-    """Two lookups for one roughness row, greedy over candidates(); weights hat-linear in mu.
+def fit_row(cases, rough, k=K):
+    """k lookups for one roughness row, chosen among every pair of candidates() (k > 2: the
+    best pair extended one lookup at a time) by leave-one-case-out cross-validation: each case
+    (one HDRI) is predicted by the weights the other cases fit, and the subset with the least
+    summed held-out residual wins (a pair that fits the training lamps but nothing else
+    loses); its weights are then fitted on all cases. Weights hat-linear in mu, non-negative,
+    summing to 1 per mu node. Greedy selection measured about twice the held-out error
+    (docs/beyond_split_sum.md).
 
     cases: objects with .normals .refl .mu .e (P,) .y (ref flattened over interior pixels x 3)
-    .interior (P,) bool, .scale, .level_mix(rough, dirs). Returns (keys (K, 2), weights
-    (n_mu, K), rss, yy)."""
-    cache = {}
+    .interior (P,) bool, .scale, .level_mix(rough, dirs). Returns (keys (k, 2), weights
+    (n_mu, k), rss, yy) (rss, yy: the fit on all cases)."""
+    cands = candidates()
+    n_mu = len(MU_NODES)
 
     def block(case, key):
-        ck = (id(case), key)
-        if ck not in cache:
-            t, s = key
-            d = lerp_dirs(case.normals, case.refl, t)
-            p = case.level_mix(np.full(case.mu.shape, min(1.0, s * rough)), d)  # (P, 3)
-            hm = hat(case.mu, MU_NODES) * case.e[:, None]  # (P, M)
-            sel = case.interior
-            cache[ck] = (hm[sel][:, None, :] * p[sel][:, :, None]).reshape(-1, len(MU_NODES))
-        return cache[ck]
+        t, s = key
+        d = lerp_dirs(case.normals, case.refl, t)
+        p = case.level_mix(np.full(case.mu.shape, min(1.0, s * rough)), d)  # (P, 3)
+        hm = hat(case.mu, MU_NODES) * case.e[:, None]  # (P, M)
+        sel = case.interior
+        return (hm[sel][:, None, :] * p[sel][:, :, None]).reshape(-1, n_mu)
 
-    chosen = []
-    best = None
-    for _ in range(K):
-        best = None
-        for key in candidates():
-            if key in chosen:
-                continue
-            keys = chosen + [key]
-            g, rhs, yy = _system(cases, lambda c, ks=keys: np.hstack([block(c, q) for q in ks]))
-            x = _solve_sum_to_one(g, rhs, len(keys))
-            rss = yy - 2 * x @ rhs + x @ g @ x
-            if best is None or rss < best[0]:
-                best = (rss, key, x, yy)
-        chosen.append(best[1])
-    rss, _, x, yy = best
-    w = fill_uncovered(x.reshape(K, len(MU_NODES)).T, covered_nodes(cases))
+    # Per case one Gram matrix over every candidate's columns; a subset's is its sub-block.
+    systems = [_system([c], lambda c: np.hstack([block(c, q) for q in cands])) for c in cases]
+    g_all = sum(sy[0] for sy in systems)
+    rhs_all = sum(sy[1] for sy in systems)
+    yy = sum(sy[2] for sy in systems)
+
+    def residual(x, g, rhs, y2):
+        return y2 - 2 * x @ rhs + x @ g @ x
+
+    def score(subset):
+        cols = np.concatenate([np.arange(i * n_mu, (i + 1) * n_mu) for i in subset])
+        sub = [(g[np.ix_(cols, cols)], rhs[cols], y2) for g, rhs, y2 in systems]
+        g, rhs = g_all[np.ix_(cols, cols)], rhs_all[cols]
+        n = len(subset)
+        if len(cases) == 1:
+            return residual(_solve_sum_to_one(g, rhs, n), g, rhs, yy)
+        return sum(
+            residual(_solve_sum_to_one(g - gh, rhs - rh, n), gh, rh, y2h) for gh, rh, y2h in sub
+        )
+
+    # Every pair; a third (fourth ...) lookup extends the best smaller subset.
+    subset = min(itertools.combinations(range(len(cands)), min(k, 2)), key=score)
+    while len(subset) < k:
+        subset = min((subset + (i,) for i in range(len(cands)) if i not in subset), key=score)
+    cols = np.concatenate([np.arange(i * n_mu, (i + 1) * n_mu) for i in subset])
+    g, rhs = g_all[np.ix_(cols, cols)], rhs_all[cols]
+    x = _solve_sum_to_one(g, rhs, k)
+    rss = residual(x, g, rhs, yy)
+    chosen = [cands[i] for i in subset]
+    w = fill_uncovered(x.reshape(k, n_mu).T, covered_nodes(cases))
     # Order (t, s) lexicographically, so neighbouring rows that chose the same keys pair them
-    # the same way (the node group interpolates t, s and w between rows).
-    order = sorted(range(K), key=lambda i: chosen[i])
+    # the same way.
+    order = sorted(range(k), key=lambda i: chosen[i])
     keys = np.array(chosen, np.float64)[order]
     return keys, w[:, order], float(rss), float(yy)
 
