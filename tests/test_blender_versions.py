@@ -61,7 +61,11 @@ def test_cycles_shading_system_value_is_a_valid_setting(bl):
     bpy, compat = bl
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
+    # rungs 1-2 fit SVM on 5.0 only; rungs 4 and 5 (the default) need OSL on both versions
+    for lookup in ("reflection", "dominant"):
+        assert compat.cycles_shading_system_for_group(lookup) is (not compat.V5)
+    assert compat.cycles_shading_system_for_group("fitted") is True
     osl = compat.cycles_shading_system_for_group()
-    assert osl is (not compat.V5)
+    assert osl is True
     scene.cycles.shading_system = osl
     assert scene.cycles.shading_system == osl

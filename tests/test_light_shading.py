@@ -92,11 +92,13 @@ SCHEDULED = bake.EnvConfig(
 
 
 def test_light_from_levels_follow_the_lobe_width():
-    """Compact lights leave every level; a wider one leaves the levels whose alpha is at least
-    lights_wide_ratio x its spread (none of them: it stays everywhere)."""
+    """A light leaves the levels whose alpha is at least ratio x its spread: 0.75 for a compact
+    light (spread <= 1 degree), 2 for a wider one; a light too wide for every level stays."""
     rough = [0.0, 0.25, 0.5, 0.75, 1.0]  # alpha 0, 0.0625, 0.25, 0.5625, 1
-    got = bake.light_from_levels(np.radians([0.5, 1.0, 1.5, 4.0, 20.0, 60.0]), rough, SCHEDULED)
-    assert got == [0, 0, 1, 2, 4, 5]
+    spreads = np.radians([0.0, 0.5, 1.0, 1.5, 4.0, 20.0, 60.0])
+    got = bake.light_from_levels(spreads, rough, SCHEDULED)
+    assert got == [0, 1, 1, 1, 2, 4, 5]
+    assert SCHEDULED.lights_compact_ratio == 0.75 and SCHEDULED.lights_wide_ratio == 2.0
 
 
 def test_a_scheduled_light_stays_in_the_levels_below_its_from_level():

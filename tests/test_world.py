@@ -219,12 +219,15 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
         assert np.all(np.isfinite(_pixels(im)))
     assert w.imageworks_ibl.status.startswith("OK")
     assert w.imageworks_ibl.checksum == out["source_sha256"]
-    # the default quality (rung 5): its fitted lookups read 0.5-1.5 x rough, so the plan keeps
+    # the default quality (rung 5): its fitted lookups read 0.5-2 x rough, so the plan keeps
     # those levels too (scene_needs.lookup_widths), and the lights image joins the bake
     w.imageworks_ibl.quality = "LIGHTS"
     lit = bake_world.bake_world(bpy.context.scene, connect=False)
-    # 0.5 x 0.4 .. 1.5 x 0.4 (Blender's float32 0.4 is just above 0.4, so 0.7 is kept too)
-    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7]
+    # 0.5 x 0.4 .. 2 x 0.4 (Blender's float32 0.4 is just above 0.4, so 0.9 is kept too)
+    from addon.core import lookup_mix
+
+    assert lookup_mix.width_range() == (0.5, 2.0)
+    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
     assert "env:lights" in lit["images"] and lit["layout"]["lookup"] == "lights"
     assert bpy.ops.imageworks_ibl.bake_world() == {"FINISHED"}
     # background mode has no event loop: invoke() falls back to execute()

@@ -293,3 +293,25 @@ def test_linked_or_old_world_without_plan_json_reads_the_layout(bl, tmp_path):
     gn.inputs["Edge Tint"].default_value = (0.0, 0.0, 0.0, 1.0)
     msgs = bake_world.bake_coverage(bpy.context.scene)
     assert msgs and "no diffuse term" in msgs[0]
+
+
+def test_cycles_with_svm_is_warned_about_for_the_lights_rung(bl, tmp_path):
+    """Rung 5's group overflows Cycles' SVM stack (renders black): the panels say so while the
+    scene renders with Cycles and SVM, and stop once OSL is on or the engine is Eevee."""
+    bpy, bake_world, datablocks = bl
+    world, first, *_ = _scene_with_group_material(bpy, bake_world, tmp_path)
+    assert first["layout"]["lookup"] == "lights"
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    scene.cycles.shading_system = False
+    msgs = bake_world.bake_coverage(scene)
+    assert len(msgs) == 1 and "Open Shading Language" in msgs[0]
+    drawn = _draw(bake_world.IMAGEWORKS_IBL_PT_world, scene=scene, world=world)
+    assert ("ERROR", msgs[0][:200]) in drawn
+    scene.cycles.shading_system = True
+    assert bake_world.bake_coverage(scene) == []
+    scene.cycles.shading_system = False
+    from addon.blender import compat
+
+    compat.set_engine(scene, "eevee")
+    assert bake_world.bake_coverage(scene) == []

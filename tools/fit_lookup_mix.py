@@ -141,13 +141,14 @@ class Scene:
         }
 
 
-#: EnvConfig fields the command line overrides (experiments: --wide-deg, --wide-ratio).
+#: EnvConfig fields the command line overrides (experiments: --wide-deg, --wide-ratio, ...).
 LIGHTS_OVERRIDES = {}
 
 
 def lights_config():
     """The bake of rung 5 (bake.DEFAULT_LIGHTS lights, EnvConfig's defaults otherwise)."""
-    return env_bake.EnvConfig(lights_max=LIGHTS_MAX, lights_k=LIGHTS_K, **LIGHTS_OVERRIDES)
+    kw = {"lights_max": LIGHTS_MAX, "lights_k": LIGHTS_K, **LIGHTS_OVERRIDES}
+    return env_bake.EnvConfig(**kw)
 
 
 def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_mix.K):
@@ -185,12 +186,14 @@ def main():
     )
     ap.add_argument("--wide-deg", type=float, help="EnvConfig.lights_wide_deg (experiments)")
     ap.add_argument("--wide-ratio", type=float, help="EnvConfig.lights_wide_ratio")
+    ap.add_argument("--compact-ratio", type=float, help="EnvConfig.lights_compact_ratio")
     ap.add_argument(
         "--rows",
         help="refit only these roughness rows of the residual table, "
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
     )
     ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
+    ap.add_argument("--lights", type=int, help="lights per bake (default env.bake.DEFAULT_LIGHTS)")
     ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
     args = ap.parse_args()
     global LIGHTS_OVERRIDES, EVAL_ROUGH
@@ -198,6 +201,10 @@ def main():
         LIGHTS_OVERRIDES["lights_wide_deg"] = args.wide_deg
     if args.wide_ratio is not None:
         LIGHTS_OVERRIDES["lights_wide_ratio"] = args.wide_ratio
+    if args.compact_ratio is not None:
+        LIGHTS_OVERRIDES["lights_compact_ratio"] = args.compact_ratio
+    if args.lights is not None:
+        LIGHTS_OVERRIDES["lights_max"] = args.lights
     if args.eval_rough:
         EVAL_ROUGH = tuple(float(x) for x in args.eval_rough.split(","))
     t0 = time.time()
@@ -219,7 +226,11 @@ def main():
         "train_hdris": list(TRAIN),
         "test_hdris": list(TEST),
         "probe_size": args.size,
-        "lights": {"max": LIGHTS_MAX, "k": LIGHTS_K},
+        "lights": {
+            key: getattr(lights_config(), f"lights_{key}")
+            for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
+        },
+        "k": args.k,
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
         "fit_report": report,
     }

@@ -46,7 +46,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from ..core import exr, scene_needs
 from ..core.env import bake as env_bake
 from ..core.env.hdri import HdriError
-from . import datablocks, specs, world_nodes
+from . import compat, datablocks, specs, world_nodes
 from . import world as world_mod
 
 PROP_NAME = "imageworks_ibl"
@@ -375,11 +375,35 @@ def bake_coverage(scene, world=None, materials=None):
     world = scene.world if world is None else world
     if world is None:
         return []
+    out = cycles_warnings(scene, world)
     plan = baked_plan(world)
     if plan is None:
-        return []
+        return out
     mats = scene_materials(scene) if materials is None else materials
-    return scene_needs.uncovered(plan, mats)
+    return out + scene_needs.uncovered(plan, mats)
+
+
+def cycles_warnings(scene, world):
+    """A message when the scene renders with Cycles' SVM and the world's group needs OSL
+    (compat.OSL_LOOKUPS: rungs 4 and 5 overflow SVM's stack and render black). The add-on
+    does not change the user's shading system; it says so here instead."""
+    if getattr(scene.render, "engine", "") != "CYCLES":
+        return []
+    env = baked_images(world)
+    layout = _layout_of(world, env) if env else None
+    if layout is None:
+        return []
+    lookup = layout.get("lookup") or quality_lookup(None)
+    if lookup == "lights" and not layout.get("lights"):
+        lookup = "fitted"  # built as rung 4 (specs.imageworks_graph)
+    if getattr(scene.cycles, "shading_system", False) or not compat.cycles_shading_system_for_group(
+        lookup
+    ):
+        return []
+    return [
+        "Cycles with SVM renders this world's quality black: turn on Open Shading Language "
+        "(Render Properties) or bake with Quality 'Dominant Direction' for Cycles"
+    ]
 
 
 def material_params(material):
@@ -492,11 +516,21 @@ class IMAGEWORKS_IBL_WorldSettings(bpy.types.PropertyGroup):
             (
                 "LIGHTS",
                 "Lights + Fitted",
-                "Compact bright regions (suns, lamps) as lights shaded with the exact BRDF, "
-                "the rest by two fitted lookups: most accurate, about 1.5x the cost",
+                "Up to 4 bright regions (suns, lamps, sky openings) as lights shaded with the "
+                "exact BRDF, the rest by three fitted lookups: most accurate (Cycles: needs "
+                "Open Shading Language)",
             ),
-            ("FITTED", "Fitted Lookups", "Two lookups per pixel fitted to the exact lobe"),
-            ("DOMINANT", "Dominant Direction", "One lookup along Frostbite's dominant direction"),
+            (
+                "FITTED",
+                "Fitted Lookups",
+                "Three lookups per pixel fitted to the exact lobe (Cycles: needs Open Shading "
+                "Language)",
+            ),
+            (
+                "DOMINANT",
+                "Dominant Direction",
+                "One lookup along Frostbite's dominant direction (renders in Cycles' SVM too)",
+            ),
             ("REFLECTION", "Split Sum (talk)", "One lookup along the mirror direction"),
         ),
         default="LIGHTS",

@@ -41,9 +41,10 @@ def ensure_tree(idblock):
     return idblock.node_tree
 
 
-#: Rungs whose group does not fit Cycles' SVM stack on any version: rung 5 with its lights'
-#: gates ("out of SVM stack space", renders black; bpy 5.0.1, tests/test_probe_blender.py).
-OSL_LOOKUPS = ("lights",)
+#: Rungs whose group does not fit Cycles' SVM stack on any version ("out of SVM stack space",
+#: renders black; bpy 5.0.1, tests/test_probe_blender.py): rung 4 with its three lookups per
+#: row and rung 5 with its lights and their gates.
+OSL_LOOKUPS = ("fitted", "lights")
 
 
 def cycles_shading_system_for_group(lookup="lights"):

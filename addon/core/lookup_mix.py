@@ -1,26 +1,29 @@
 """Fitted mixtures of prefiltered lookups (issue 4, rungs 4 and 5): the table and its model.
 
 The split sum reads one prefiltered level along R. The exact single-scatter lobe leans towards
-the normal and stretches at grazing angles; a mixture of K = 2 lookups on the n..R arc follows
+the normal and stretches at grazing angles; a mixture of K = 3 lookups on the n..R arc follows
 it far better (../shared/docs/BEYOND_SPLIT_SUM.md: a broad lookup near n plus a narrow one near
-R):
+R; a third lookup, chosen as below, measured a third less error again: docs/beyond_split_sum.md):
 
     L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
 
 with P the baked levels (linear in roughness between levels, as the node group reads them).
-Per roughness row rough_i (ROUGH_NODES) the two lookups (t_k, s_k) are the best pair of
-CANDIDATES (every pair tried) and their weights are piecewise linear in mu_o (hat functions on
-MU_NODES), non-negative and summing to 1 at every mu node (so a constant environment gives
-exactly E_F: the white furnace holds), fitted by least squares against the exact model
-(probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F carries the
-material) on the probe under a set of training HDRIs, every pixel weighted so that both the
-relative L2 and the per-pixel relative error count (fit_weights; tools/fit_lookup_mix.py).
-Between rows the two rows' whole mixtures are blended linearly in rough (4 lookups); between
-mu nodes the weights interpolate linearly: what the node group reads, mirrored by predict().
+Per roughness row rough_i (ROUGH_NODES) the K lookups (t_k, s_k) are chosen from CANDIDATES by
+leave-one-HDRI-out cross-validation (fit_row) and their weights are piecewise linear in mu_o
+(hat functions on MU_NODES), non-negative and summing to 1 at every mu node (so a constant
+environment gives exactly E_F: the white furnace holds), fitted by least squares against the
+exact model (probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F
+carries the material) on the probe under a set of training HDRIs, every pixel weighted so that
+both the relative L2 and the per-pixel relative error count (fit_weights;
+tools/fit_lookup_mix.py). Between rows the two rows' whole mixtures are blended linearly in
+rough (2 K lookups); between mu nodes the weights interpolate linearly: what the node group
+reads, mirrored by predict().
 
 Two tables ship (luts/lookup_mix.json): "full" fitted on the whole environment (rung 4) and
-"residual" fitted on the light-extracted residual (rung 5, with the lights shaded exactly by
-light_shading.py). Node image "lut:mix_<name>" (table_image): (n_rough, 2 n_mu) RGBA, row i =
+"residual" fitted on the levels of a bake with lights (rung 5): there each lookup's column
+carries the lights its levels leave out, shaded exactly by light_shading.py with their gates
+(light_gates), and the target is the whole environment's exact single scatter. Node image
+"lut:mix_<name>" (table_image): (n_rough, K n_mu) RGBA, row i =
 rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k, s_k, w_k(mu_j), 0).
 """
 
@@ -36,7 +39,7 @@ from .bases.lsq import nnls_gram
 
 ROUGH_NODES = tuple(i / 10 for i in range(11))
 MU_NODES = tuple(j / 8 for j in range(9))
-K = 2
+K = 3
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
 FILE = "lookup_mix.json"
@@ -306,10 +309,12 @@ def load(lut_dir=None, path=None):
         doc = json.load(f)
     out = {}
     for name, t in doc["tables"].items():
+        w = np.asarray(t["weights"], np.float64)
         out[name] = {
             "rough": t["rough"],
             "mu": t["mu"],
             "keys": np.asarray(t["keys"], np.float64),
-            "weights": np.asarray(t["weights"], np.float64),
+            # the file rounds to 6 decimals; the weights of every mu node sum to 1 again
+            "weights": w / w.sum(axis=-1, keepdims=True),
         }
     return out

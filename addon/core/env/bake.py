@@ -28,10 +28,11 @@ from . import hdri as hdri_mod
 from . import kernels, prefilter
 from . import lights as lights_mod
 
-#: Lights a bake with extraction keeps (rung 5): 3, not BEYOND_SPLIT_SUM.md's 4, because the
-#: node group with 4 `.IW Light` instances and the diffuse branch runs Cycles' SVM out of stack
-#: ("out of SVM stack space", renders black; measured with bpy 5.0.1), and 3 renders.
-DEFAULT_LIGHTS = 3
+#: Lights a bake with extraction keeps (rung 5), as BEYOND_SPLIT_SUM.md: 4 against 3 measured
+#: 2.1 / 3.1% against 3.0 / 3.6% at rough 0.45 (single scatter, held out; docs/
+#: beyond_split_sum.md). Rung 5 renders with OSL in Cycles (compat.OSL_LOOKUPS), whose SVM
+#: stack 4 lights overflowed already before the gates.
+DEFAULT_LIGHTS = 4
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
 GENERATOR_VERSION = 2
@@ -79,8 +80,15 @@ class EnvConfig:
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
     #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
     #: keep it and the node group gates its exact shading off by the same level weights.
-    lights_wide_deg: float = 0.0
+    #: Ratio 2 measured against 1 and 4 (tools/fit_lookup_mix.py --wide-ratio; docs/
+    #: beyond_split_sum.md "Lights scheduled by roughness").
+    lights_wide_deg: float = 30.0
     lights_wide_ratio: float = 2.0
+    #: A compact light leaves the levels whose alpha is at least lights_compact_ratio x its
+    #: spread: sharper lobes see the light's shape, which its level keeps and a (widened)
+    #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
+    #: against 6.0% in the levels; docs/beyond_split_sum.md "Sharp lobes").
+    lights_compact_ratio: float = 0.75
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -219,17 +227,16 @@ def source_sha256(source):
 
 
 def light_from_levels(spreads, level_rough, config=EnvConfig()):
-    """From level m_j of each light (light_shading): 0 for a compact light (spread at most
-    lights_max_spread_deg), else the first level whose alpha = rough^2 is at least
-    lights_wide_ratio x spread (len(level_rough) if none: the light stays in every level)."""
+    """From level m_j of each light (light_shading): the first level whose alpha = rough^2 is
+    at least ratio x spread, ratio = lights_compact_ratio for a compact light (spread at most
+    lights_max_spread_deg) and lights_wide_ratio for a wider one (len(level_rough) if none: the
+    light stays in every level)."""
     compact = np.radians(config.lights_max_spread_deg)
     alphas = np.square(np.asarray(level_rough, np.float64))
     out = []
     for spread in spreads:
-        if spread <= compact:
-            out.append(0)
-            continue
-        hits = np.nonzero(alphas >= config.lights_wide_ratio * spread - 1e-12)[0]
+        ratio = config.lights_compact_ratio if spread <= compact else config.lights_wide_ratio
+        hits = np.nonzero(alphas >= ratio * spread - 1e-12)[0]
         out.append(int(hits[0]) if hits.size else len(alphas))
     return out
 
