@@ -5,12 +5,16 @@
 Training: the probe (SIZE px) under TRAIN (5 of Blender's 8 bundled HDRIs); test: TEST (the
 three of docs/accuracy.md), never seen by the fit. Per roughness row (lookup_mix.ROUGH_NODES)
 the exact single scatter with F = 1 (probe_reference.single_scatter) of the whole environment
-("full", rung 4) and of the light-extracted residual ("residual", rung 5) is fitted by two
-lookups into the default bake's levels (lookup_mix.fit_row). Then prints, per test HDRI and
-roughness (rows and points between rows), single-scatter relL2 / MRE of: the plain lookup
-along R, the fitted mixture, lights + plain residual, lights + fitted residual (all with the
-baked levels, so the bake's own error is included). About 4 min on the 2-core machine; which
-regions become lights and how they are widened is measured by tools/light_sweep.py.
+is fitted by lookup_mix.K lookups (lookup_mix.fit_row): into the default bake's levels
+("full", rung 4) and into the levels of the rung-5 bake, whose lights (scheduled by roughness,
+env/bake.light_from_levels) each lookup's column carries with its gate ("residual", rung 5).
+Then prints, per test HDRI and roughness (rows and points between rows), single-scatter relL2
+/ MRE of: the plain lookup along R, the fitted mixture, lights + plain lookup, lights + fitted
+mixture (all with the baked levels, so the bake's own error is included). About 4-10 min on the
+2-core machine; --eval-only about 2 min. The options --k, --lights, --wide-deg, --wide-ratio,
+--compact-ratio and --rows are for the experiments of docs/beyond_split_sum.md; which compact
+regions are lights at every roughness and how they are widened is measured by
+tools/light_sweep.py.
 """
 
 from __future__ import annotations

@@ -223,8 +223,8 @@ def native_tiles(path, env_id, engine, roughs, size, progress, seed=0):
 RUNGS = (
     ("plain", "reflection", "rung 1 (along R)"),
     ("dominant", "dominant", "rung 2 (dominant direction)"),
-    ("fitted", "fitted", "rung 4 (fitted pair)"),
-    ("lights", "lights", "rung 5 (lights + fitted residual)"),
+    ("fitted", "fitted", "rung 4 (fitted lookups)"),
+    ("lights", "lights", "rung 5 (lights + fitted lookups)"),
 )
 
 

@@ -56,8 +56,8 @@ def add_arguments(p):
         choices=("lights", "fitted", "dominant", "reflection"),
         default=None,
         help="issue 4's quality ladder, how the single-scatter term reads the environment: "
-        "extracted lights shaded with the exact BRDF plus two fitted lookups of the residual "
-        "(rung 5, the default), two fitted lookups (rung 4), the dominant direction (rung 2), "
+        "extracted lights shaded with the exact BRDF plus three fitted lookups of the residual "
+        "(rung 5, the default), three fitted lookups (rung 4), the dominant direction (rung 2), "
         "the mirror direction R (rung 1, the talk); measured: docs/accuracy.md",
     )
     p.add_argument("--size", type=int, default=64, help="image width and height in pixels")
