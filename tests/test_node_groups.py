@@ -450,3 +450,13 @@ def test_default_rung_resolves_to_what_the_layout_supports():
     got = run_spec(imageworks_ibl.build(layout), images, n, v, base, refl, tint, rough)
     want = run_spec(imageworks_ibl.build(layout, lookup="lights"), images, n, v, *MATERIALS["gold"])
     np.testing.assert_array_equal(got["Color"], want["Color"])
+
+
+def test_default_layout_has_the_shipped_table_shapes():
+    """The bpy-free default layout (bench nodegroup, build() without a layout) declares the
+    shapes node_images gives the shipped tables: a stale one builds a group that reads fewer
+    lookups per row than the tables hold (it did, when the tables went from 2 to 3)."""
+    _, shapes = node_images.lut_images()
+    for key, shape in shapes.items():
+        want = tuple(shape) if isinstance(shape, (list, tuple)) else shape
+        assert imageworks_ibl.LUT_SHAPES[key] == want, key
