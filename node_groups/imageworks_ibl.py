@@ -217,7 +217,7 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
 
     Returns (prefiltered, gates): gates[j] = sum over the lookups of their weight times
     clamp(c_k - m_j + 1, 0, 1), c_k the lookup's level coordinate and m_j = from_levels[j] (a
-    function giving a socket): the share of the level weights on levels without light j
+    socket): the share of the level weights on levels without light j
     (lookup_mix.light_gates).
     """
     nodes = list(lay["specular_rough"])
@@ -252,7 +252,7 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
                 share = frac if dr else g.math("SUBTRACT", 1.0, frac)
                 w_eff = g.math("MULTIPLY", w, share)
                 for j, m_j in enumerate(from_levels):
-                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j()), 1.0, clamp=True)
+                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
                     part = g.math("MULTIPLY", w_eff, on)
                     gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
         rows.append(total)
@@ -265,11 +265,9 @@ def _light_texel_u(j, count, which):
 
 
 def _light_from_levels(g, count):
-    """Per light a function returning its from level (the alpha of its power texel) from a
-    fresh image read: each use reads it again, so that no value stays alive across the
-    lookups (Cycles' SVM stack, 255 floats, is nearly full with rung 5)."""
+    """The lights' from levels (the alpha of their power texels), one read per light."""
     return [
-        lambda j=j: g.image("env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5))[1]
+        g.image("env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5))[1]
         for j in range(count)
     ]
 
