@@ -273,18 +273,19 @@ def bake_terms(image, config=EnvConfig(), progress=None):
             [light.spread for light in ext.lights], [lv[0] for lv in levels], cfg
         )
         extracted = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
-        sources = []
+        groups = {}  # the lights taken out -> the levels that take out exactly those
         for lev in range(len(levels)):
             out_of = tuple(j for j, m in enumerate(from_level) if m <= lev)
-            if sources and sources[-1][0] == out_of:
-                sources[-1][1].append(lev)
-            else:
-                sources.append((out_of, [lev]))
-        for i, (out_of, idx) in enumerate(sources):
+            groups.setdefault(out_of, []).append(lev)
+        sources = []
+        for out_of, idx in groups.items():
+            if not out_of:  # no light taken out: the whole image, split and pyramid above
+                sources.append((idx, image, pyr, lights))
+                continue
             kept = [j for j in range(len(ext.lights)) if j not in out_of]
             src = ext.residual_keeping(kept)
             src_res, src_bright = bright_mod.split(src, cfg.bright_tau, cfg.bright_max)
-            sources[i] = (idx, src, hdri_mod.pyramid(src_res), src_bright)
+            sources.append((idx, src, hdri_mod.pyramid(src_res), src_bright))
         if progress:
             share = ext.lights_energy / max(ext.total_energy, 1e-300)
             progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
