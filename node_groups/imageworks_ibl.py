@@ -264,17 +264,21 @@ def _light_texel_u(j, count, which):
     return (2 * j + which + 0.5) / (2 * count)
 
 
-def _light_from_levels(g, count):
-    """The lights' from levels (the alpha of their power texels), one read per light."""
+def _light_power_texels(g, count):
+    """(power, from level) of every light: its power texel (RGB power, alpha = from level), read
+    once per light and used both by the gates and by _lights."""
     return [
-        g.image("env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5))[1]
+        g.image(
+            "env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5), label=f"light {j} power"
+        )
         for j in range(count)
     ]
 
 
-def _lights(g, n, v, nv, rough, r_c, g_c, count, gates):
+def _lights(g, n, v, nv, rough, r_c, g_c, powers, gates):
     """Sum of gates[j] x light j through .IW Light ("env:lights": 2 texels per light,
-    node_images.lights_image)."""
+    node_images.lights_image; powers[j] = light j's power from _light_power_texels)."""
+    count = len(powers)
     sub = light.build()
     alpha = g.math("MULTIPLY", rough, rough)
     a = g.math("MAXIMUM", alpha, light.ALPHA_MIN)
@@ -282,12 +286,9 @@ def _lights(g, n, v, nv, rough, r_c, g_c, count, gates):
     ior, nk2 = light.ior_terms(g, g.separate_color(r_c), g.separate_color(g_c))
     nv_c = g.math("MAXIMUM", nv, light.MU_MIN)
     total = None
-    for j, gate in enumerate(gates):
+    for j, (power, gate) in enumerate(zip(powers, gates, strict=True)):
         ldir, spread = g.image(
             "env:lights", g.combine_xyz(_light_texel_u(j, count, 0), 0.5), label=f"light {j} dir"
-        )
-        power, _ = g.image(
-            "env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5), label=f"light {j} power"
         )
         out = g.group(
             sub,
@@ -452,14 +453,15 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
         if lay.get("specular_sampling", "atlas") != "atlas":
             raise ValueError(f"lookup {lookup!r} needs the atlas sampling")
         table = "mix_full" if lookup == "fitted" else "mix_residual"
-        from_levels = []
+        texels = []
         if lookup == "lights":
             count = int(lay.get("lights", 0))
             if count < 1:
                 raise ValueError(
                     "lookup 'lights' needs a bake with extracted lights (layout 'lights')"
                 )
-            from_levels = _light_from_levels(g, count)
+            texels = _light_power_texels(g, count)
+        from_levels = [m for _, m in texels]
         prefiltered, gates = _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels)
     elif lay.get("specular_sampling", "atlas") == "atlas":
         prefiltered = _specular_atlas(g, rough, refl_dir, lay)
@@ -471,7 +473,8 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
     single = g.vmath("MULTIPLY", prefiltered, e_f)
     if lookup == "lights":
-        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, count, gates))
+        powers = [p for p, _ in texels]
+        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, powers, gates))
 
     uv = g.group(equirect_taps.build_uv(), Direction=n) if set(terms) - {"single"} else None
     multiple = diffuse = None

@@ -393,9 +393,7 @@ def cycles_warnings(scene, world):
     layout = _layout_of(world, env) if env else None
     if layout is None:
         return []
-    lookup = layout.get("lookup") or quality_lookup(None)
-    if lookup == "lights" and not layout.get("lights"):
-        lookup = "fitted"  # built as rung 4 (specs.imageworks_graph)
+    lookup = specs.group_lookup(layout)
     if getattr(scene.cycles, "shading_system", False) or not compat.cycles_shading_system_for_group(
         lookup
     ):

@@ -47,9 +47,13 @@ def ensure_tree(idblock):
 OSL_LOOKUPS = ("fitted", "lights")
 
 
-def cycles_shading_system_for_group(lookup="lights"):
+def cycles_shading_system_for_group(lookup=None):
     """Value for `scene.cycles.shading_system` (True = OSL) that renders the Imageworks group
-    built with `lookup` (node_groups.imageworks_ibl.LOOKUPS; the default rung by default)."""
+    built with `lookup` (node_groups.imageworks_ibl.LOOKUPS; None: its DEFAULT_LOOKUP)."""
+    if lookup is None:
+        from .specs import package
+
+        lookup = package().imageworks_ibl.DEFAULT_LOOKUP
     return bool(value("cycles_group_needs_osl") or lookup in OSL_LOOKUPS)
 
 

@@ -70,7 +70,10 @@ def set_world(scene, hdri_image=None, strength=1.0):
     return world
 
 
-def configure_render(scene, size, engine, samples=1, lookup="lights"):
+def configure_render(scene, size, engine, samples=1, lookup=None):
+    """Render settings of the standard probe (issue 4): size px square, film transparent,
+    Standard view, point-sampled pixels, float EXR; Cycles' shading system is the one the
+    group built with `lookup` needs (None: the default rung)."""
     if size < 1:
         raise ValueError(f"--size must be a positive number of pixels, got {size}")
     if samples < 1:

@@ -93,7 +93,14 @@ def imageworks_graph(layout, variant="improved"):
     if "diffuse" not in terms:
         lay["diffuse"] = dict(_NO_Q)
     ibl = package().imageworks_ibl
-    lookup = lay.get("lookup")
-    if lookup == "lights" and not lay.get("lights"):
-        lookup = None  # a bake without lights: the default rung the layout supports
-    return prune(ibl.build(lay, variant=variant, terms=terms, lookup=lookup))
+    return prune(ibl.build(lay, variant=variant, terms=terms, lookup=group_lookup(lay)))
+
+
+def group_lookup(layout):
+    """The quality rung a world's group is built with: layout["lookup"] (the world's Quality;
+    older layouts: the default), except that rung 5 on a bake without lights has nothing to
+    shade and falls back to the default rung the layout supports (imageworks_ibl.resolve_lookup)."""
+    lookup = layout.get("lookup")
+    if lookup == "lights" and not layout.get("lights"):
+        lookup = None
+    return package().imageworks_ibl.resolve_lookup(lookup, layout)
