@@ -136,7 +136,11 @@ def legend_text(hdri, names, roughs, size, gap, exposure):
     return "\n".join(lines) + "\n"
 
 
-GRID_SEGMENTS, GRID_RINGS = 128, 64  # smooth-shaded: interpolated normals within ~3e-4 rad
+#: The probe's own sphere (addon/blender/scene.py: interpolated normals within ~2e-5 rad). A
+#: coarser 128 x 64 sphere (normals within ~3e-4 rad) moved the reflected direction by ~0.03
+#: degree, enough to put the one pixel that sees a small sun's edge at rough 0.05 elsewhere on
+#: it: tools/sun_case.py measured 17.3% relL2 there against 5.0% for the probe command.
+GRID_SEGMENTS, GRID_RINGS = 512, 256
 
 
 def grid_scene(materials, size, engine, samples=1, hdri=None):
