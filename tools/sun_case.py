@@ -25,13 +25,15 @@ SUN_RADIUS_DEG = 1.0
 SUN_FACTOR = 1e5
 
 
-def sun_env(h=512):
+def sun_env(h=512, elevation_deg=35.0, azimuth_deg=30.0):
+    """The sky and the sun disc (radius SUN_RADIUS_DEG, SUN_FACTOR x the sky's mean) at the
+    given place, (h, 2h, 3) float32 equirect."""
     from addon.core.env import equirect
 
     d = equirect.directions(h, 2 * h)
     z = d[..., 2]
     sky = np.where(z >= 0, 0.06 - 0.03 * z, 0.01)[..., None] * np.array([0.8, 0.9, 1.2])
-    el, az = np.radians(35.0), np.radians(30.0)
+    el, az = np.radians(elevation_deg), np.radians(azimuth_deg)
     sun_dir = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     disc = (d @ sun_dir) >= np.cos(np.radians(SUN_RADIUS_DEG))
     om = equirect.solid_angles(h, 2 * h)
