@@ -177,19 +177,23 @@ def test_grid_tile_matches_probe(tmp_path):
         "Edge Tint": p.edgetint,
         "Roughness": 0.5,
     }
-    bake = bl_probe.bake_from_hdri(hdri)
-    single = bl_probe.ProbeScene(bake, size, "eevee", hdri=hdri).render(
+    # Rung 2: the layout of the grid is what is tested, and rung 2's group builds and compiles
+    # in a fraction of the default rung's time (CI).
+    bake = bl_probe.bake_from_hdri(hdri, lights=False)
+    single = bl_probe.ProbeScene(bake, size, "eevee", hdri=hdri, lookup="dominant").render(
         params, str(tmp_path / "one.exr")
     )
     bl_scene.reset()
-    mats = gallery.group_materials(bake, [[dict(params, Roughness=0.2), params]])
+    mats = gallery.group_materials(bake, [[dict(params, Roughness=0.2), params]], lookup="dominant")
     sc = gallery.grid_scene(mats, size, "eevee", 1, hdri)
     tiles = gallery.render_grid(sc, str(tmp_path / "grid.exr"), size, 1, 2)
     a, b = tiles[0, 1], single
     np.testing.assert_array_equal(a[..., 3] > 0.5, b[..., 3] > 0.5)  # same silhouette pixels
     on = b[..., 3] > 0.5
-    # The grid's sphere has 128 x 64 segments (the probe's 512 x 256): interpolated normals
-    # differ by up to ~3e-4 rad, and silhouette pixels are partly covered; 2% per pixel inside.
+    # The grid draws the probe's own 512 x 256 sphere, shifted by whole pixels, so a tile is the
+    # probe's image to Eevee's half-float film (2e-3, as tests/test_world_pruned_group.py); with
+    # the 128 x 64 sphere it drew before, interpolated normals differed by up to ~3e-4 rad and
+    # this needed 2% per pixel. Silhouette pixels are partly covered: the inner disc only.
     inner = on & (np.hypot(*np.meshgrid(np.arange(size) - 7.5, np.arange(size) - 7.5)) < 6)
     rel = np.abs(a[inner, :3] - b[inner, :3]) / np.maximum(b[inner, :3], 1e-3)
-    assert rel.max() < 0.02, rel.max()
+    assert rel.max() < 2e-3, rel.max()

@@ -49,7 +49,7 @@ def _env_array(seed=4):
     )
 
 
-def _image_world(bpy, path):
+def _image_world(bpy, path, quality="DOMINANT"):
     from addon.blender import compat
 
     world = bpy.data.worlds.new("W")
@@ -63,17 +63,20 @@ def _image_world(bpy, path):
     tree.links.new(env.outputs["Color"], bg.inputs["Color"])
     tree.links.new(bg.outputs["Background"], out.inputs["Surface"])
     bpy.context.scene.world = world
+    # The diffuse branch's pruning does not depend on the specular rung; rung 2's group builds
+    # in about a quarter of the default rung's time (CI). The SVM warning test asks for rung 5.
+    world.imageworks_ibl.quality = quality
     return world
 
 
-def _scene_with_group_material(bpy, bake_world, tmp_path):
+def _scene_with_group_material(bpy, bake_world, tmp_path, quality="DOMINANT"):
     """World + a first (full) bake that builds the real group, then a gold sphere using it
     (the Shader output linked, values set by hand), a camera: the all-metal scene."""
     from addon.core import exr
 
     path = str(tmp_path / "env.exr")
     exr.write_exr(path, _env_array())
-    world = _image_world(bpy, path)
+    world = _image_world(bpy, path, quality)
     first = bake_world.bake_world(bpy.context.scene)  # no material yet: the full bake
     group = bpy.data.node_groups[first["node_group"]]
     mat, gn, mo = _gold(bpy, group, "gold")
@@ -122,7 +125,7 @@ def _unpruned_group(bpy, world, bake_world):
     stand_in.update(rough0=0.0, rough_step=1.0, r0=0.0, r_step=1.0)
     luts, shapes = world_nodes.table_images()
     lay = {**layout, "diffuse": stand_in, "lut": shapes}
-    graph = copy.copy(specs.package().imageworks_ibl.build(lay))
+    graph = copy.copy(specs.package().imageworks_ibl.build(lay, lookup=specs.group_lookup(lay)))
     graph.name = "Imageworks IBL unpruned"
     zero_q = bl_images.float_image("IW test zero Q", np.zeros((m["height"], 3 * m["width"], 4)))
     images = {**luts, **bake_world.baked_images(world), "env:Q": zero_q}
@@ -134,7 +137,7 @@ def _render(bpy, engine, path):
     from addon.core import exr
 
     sc = bpy.context.scene
-    scene.configure_render(sc, 16, engine, 1)
+    scene.configure_render(sc, 16, engine, 1, lookup="dominant")
     scene.render(sc, path)
     return exr.read_exr(path)
 
@@ -299,7 +302,7 @@ def test_cycles_with_svm_is_warned_about_for_the_lights_rung(bl, tmp_path):
     """Rung 5's group overflows Cycles' SVM stack (renders black): the panels say so while the
     scene renders with Cycles and SVM, and stop once OSL is on or the engine is Eevee."""
     bpy, bake_world, datablocks = bl
-    world, first, *_ = _scene_with_group_material(bpy, bake_world, tmp_path)
+    world, first, *_ = _scene_with_group_material(bpy, bake_world, tmp_path, "LIGHTS")
     assert first["layout"]["lookup"] == "lights"
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
