@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import os
 import sys
 import warnings
@@ -101,6 +102,11 @@ def disc_lights(lights, normals, mu, rough):
     return out
 
 
+@functools.cache
+def _residual_table():
+    return lookup_mix.load()["residual"]
+
+
 def rung5(bake, normals, mu, rough, disc=False):
     """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3)."""
     view = np.broadcast_to(pr.VIEW, normals.shape)
@@ -115,7 +121,7 @@ def rung5(bake, normals, mu, rough, disc=False):
         beta = (beta * beta * (3.0 - 2.0 * beta))[:, None, None]
         each = beta * each + (1.0 - beta) * disc_lights(lights, normals, mu, rough)
     from_level = lights[:, light_shading.FROM_LEVEL]
-    table = lookup_mix.load()["residual"]
+    table = _residual_table()
 
     def mixed(x, d):
         share = lookup_mix.level_share(x, bake.specular_rough, from_level)

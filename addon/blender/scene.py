@@ -27,14 +27,20 @@ def reset():
     return bpy.context.scene
 
 
-def add_sphere(scene, material):
-    mesh = bpy.data.meshes.new("IW probe sphere")
+def sphere_mesh(name="IW probe sphere"):
+    """The probe's smooth unit UV sphere (SEGMENTS x RINGS), a new mesh datablock."""
+    mesh = bpy.data.meshes.new(name)
     bm = bmesh.new()
     bmesh.ops.create_uvsphere(bm, u_segments=SEGMENTS, v_segments=RINGS, radius=1.0)
     bm.to_mesh(mesh)
     bm.free()
     mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))
     mesh.update()
+    return mesh
+
+
+def add_sphere(scene, material):
+    mesh = sphere_mesh()
     mesh.materials.append(material)
     obj = bpy.data.objects.new("IW probe sphere", mesh)
     scene.collection.objects.link(obj)

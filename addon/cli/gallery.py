@@ -136,13 +136,6 @@ def legend_text(hdri, names, roughs, size, gap, exposure):
     return "\n".join(lines) + "\n"
 
 
-#: The probe's own sphere (addon/blender/scene.py: interpolated normals within ~2e-5 rad). A
-#: coarser 128 x 64 sphere (normals within ~3e-4 rad) moved the reflected direction by ~0.03
-#: degree, enough to put the one pixel that sees a small sun's edge at rough 0.05 elsewhere on
-#: it: tools/sun_case.py measured 17.3% relL2 there against 5.0% for the probe command.
-GRID_SEGMENTS, GRID_RINGS = 512, 256
-
-
 def grid_scene(materials, size, engine, samples=1, hdri=None):
     """Scene with one probe sphere per material, laid out like `contact_sheet` (needs bpy).
 
@@ -155,7 +148,6 @@ def grid_scene(materials, size, engine, samples=1, hdri=None):
     (addon/core/probe_reference.probe_pixels). Spheres are invisible to secondary rays
     (camera rays only), so with Cycles no sphere shadows or reflects another.
     """
-    import bmesh
     import bpy
 
     from ..blender import scene as bl_scene
@@ -166,13 +158,11 @@ def grid_scene(materials, size, engine, samples=1, hdri=None):
     step = size + gap
     width, height = nc * step + gap, nr * step + gap
     unit = 2.0 / size  # world units per pixel
-    mesh = bpy.data.meshes.new("IW gallery sphere")
-    bm = bmesh.new()
-    bmesh.ops.create_uvsphere(bm, u_segments=GRID_SEGMENTS, v_segments=GRID_RINGS, radius=1.0)
-    bm.to_mesh(mesh)
-    bm.free()
-    mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))
-    mesh.update()
+    # The probe's own sphere (scene.sphere_mesh, 512 x 256). A coarser 128 x 64 one (normals
+    # within ~3e-4 rad) moved the reflected direction by ~0.03 degree, enough to put the one
+    # pixel that sees a small sun's edge at rough 0.05 elsewhere: tools/sun_case.py measured
+    # 17.3% relL2 there against 5.0% for the probe command.
+    mesh = bl_scene.sphere_mesh("IW gallery sphere")
     mesh.materials.append(materials[0][0])
     for r, row in enumerate(materials):
         for c, mat in enumerate(row):  # one object per tile (not per pixel)
