@@ -84,17 +84,10 @@ class Scene:
         """level_mix(x, d) of the whole bake; for "residual" the lit bake's levels plus, over
         E, the lights those levels leave out (light_shading's gate per lookup), so a lookup
         column of the fit carries its own share of the lights."""
-        bake = self.full if which == "full" else self.lit
         if which == "full":
-            return lambda x, d: split_model.level_mix(bake.specular, bake.specular_rough, x, d)
-        each = self.each_light(rough) / self.e(rough)[None, :, None]
-
-        def mixed(x, d):
-            share = lookup_mix.level_share(x, bake.specular_rough, self.from_level())  # (P, L)
-            levels = split_model.level_mix(bake.specular, bake.specular_rough, x, d)
-            return levels + np.einsum("pl,lpc->pc", share, each)
-
-        return mixed
+            full = self.full
+            return lambda x, d: split_model.level_mix(full.specular, full.specular_rough, x, d)
+        return residual_mix(self.lit, self.each_light(rough) / self.e(rough)[None, :, None])
 
     def ref(self, rough):
         if rough not in self._ref:
@@ -119,11 +112,7 @@ class Scene:
         )
 
     def metrics(self, approx, rough):
-        a = approx[self.interior]
-        b = self.ref(rough)[self.interior]
-        rel = np.linalg.norm(a - b) / np.linalg.norm(b)
-        mre = np.mean(np.abs(a - b) / (np.abs(b) + 1e-3 * np.mean(b)))
-        return 100 * float(rel), 100 * float(mre)
+        return figures(approx, self.ref(rough), self.interior)
 
     def rungs(self, tables, rough):
         e = self.e(rough)[:, None]
@@ -143,6 +132,28 @@ class Scene:
             "lights+plain": self.metrics(res_plain, rough),
             "lights+fit2": self.metrics(res_fit, rough),
         }
+
+
+def residual_mix(bake, each):
+    """level_mix(x, d) of a bake with lights plus, per lookup, the lights its levels leave out:
+    each (L, P, 3) is every light's exact single scatter over E, weighted by the lookup's share
+    of levels without it (lookup_mix.level_share), so a lookup column carries its own share."""
+    from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
+
+    def mixed(x, d):
+        share = lookup_mix.level_share(x, bake.specular_rough, from_level)  # (P, L)
+        levels = split_model.level_mix(bake.specular, bake.specular_rough, x, d)
+        return levels + np.einsum("pl,lpc->pc", share, each)
+
+    return mixed
+
+
+def figures(a, b, interior):
+    """(relL2, MRE) in percent of (P, 3) radiance a against b over the pixels `interior`."""
+    a, b = a[interior], b[interior]
+    rel = np.linalg.norm(a - b) / np.linalg.norm(b)
+    mre = np.mean(np.abs(a - b) / (np.abs(b) + 1e-3 * np.mean(b)))
+    return 100 * float(rel), 100 * float(mre)
 
 
 #: EnvConfig fields the command line overrides (experiments: --wide-deg, --wide-ratio, ...).

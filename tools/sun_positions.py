@@ -39,13 +39,13 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from addon.core import light_shading, lookup_mix, split_model  # noqa: E402
+from addon.core import light_shading, lookup_mix  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
-from tools.fit_lookup_mix import lights_config  # noqa: E402
+from tools.fit_lookup_mix import figures, lights_config, residual_mix  # noqa: E402
 from tools.sun_case import sun_env  # noqa: E402
 
 F1 = np.ones(3)
@@ -120,22 +120,8 @@ def rung5(bake, normals, mu, rough, disc=False):
         beta = np.clip((max(rough * rough, 1e-4) / np.maximum(rho, 1e-9) - lo) / (hi - lo), 0, 1)
         beta = (beta * beta * (3.0 - 2.0 * beta))[:, None, None]
         each = beta * each + (1.0 - beta) * disc_lights(lights, normals, mu, rough)
-    from_level = lights[:, light_shading.FROM_LEVEL]
-    table = _residual_table()
-
-    def mixed(x, d):
-        share = lookup_mix.level_share(x, bake.specular_rough, from_level)
-        levels = split_model.level_mix(bake.specular, bake.specular_rough, x, d)
-        return levels + np.einsum("pl,lpc->pc", share, each)
-
-    return e[:, None] * lookup_mix.predict(mixed, normals, refl, mu, rough, table)
-
-
-def figures(a, b, interior):
-    a, b = a[interior], b[interior]
-    rel = np.linalg.norm(a - b) / np.linalg.norm(b)
-    mre = np.mean(np.abs(a - b) / (np.abs(b) + 1e-3 * np.mean(b)))
-    return 100.0 * rel, 100.0 * mre
+    mixed = residual_mix(bake, each)
+    return e[:, None] * lookup_mix.predict(mixed, normals, refl, mu, rough, _residual_table())
 
 
 def main():
