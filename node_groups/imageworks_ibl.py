@@ -176,6 +176,64 @@ def _specular_atlas(g, rough, refl_dir, lay, t=None):
     return g.mix(frac, cols[0], cols[1])
 
 
+#: The sub-group of one fitted lookup (rungs 4 and 5 instance it 2 K times). Its nodes depend on
+#: the layout's levels, atlas, table and light count, like the main group's, and it is rebuilt
+#: with it (nodes.build).
+SPECULAR_LOOKUP = ".IW Specular Lookup"
+_TAPS = ("U0", "U1", "V0", "V1", "Fx", "Fy")
+
+
+def specular_lookup(lay, table, n_lights=0):
+    """`.IW Specular Lookup`: lookup k of a fitted mixture's table row (_fitted_pair).
+
+    Reads (t, s, w) from "lut:<table>" at the row's taps shifted by Column (k n_mu / width);
+    Color = w P(normalize(n + t (R - n)); clamp(s rough)) from the level atlas
+    (_specular_atlas); Gate j = w Share clamp(c - m_j + 1, 0, 1), c the level coordinate of
+    clamp(s rough) and m_j = From Level j, light j's first level (lookup_mix.light_gates).
+
+    A sub-group so that the main group stays small: Blender updates a node tree on every
+    node, link and value set while it is built, at a cost that grows with the tree, so one
+    tree of N nodes costs ~N^2 to build (bench build).
+    """
+    g = Graph(SPECULAR_LOOKUP, 1, "One fitted prefiltered lookup of the level atlas")
+    n = g.add_input("Normal", "vector", "Unit shading normal n (world space)", hide_value=True)
+    refl_dir = g.add_input("Reflection", "vector", "Mirror direction R", hide_value=True)
+    rough = g.add_input(
+        "Roughness", "float", "Perceptual roughness in [0, 1]", default=0.3, min=0.0, max=1.0
+    )
+    taps = {
+        k: g.add_input(f"Table {k}", "float", f"The table row's taps: {k} (LUT Taps)")
+        for k in _TAPS
+    }
+    column = g.add_input("Column", "float", "u offset of lookup k's columns: k n_mu / width")
+    share = g.add_input("Row Share", "float", "Weight of this table row (for the gates)")
+    from_levels = [
+        g.add_input(f"From Level {j}", "float", f"First level without light {j}")
+        for j in range(n_lights)
+    ]
+    g.add_output("Color", "color", "w times the prefiltered radiance of the lookup")
+    for j in range(n_lights):
+        g.add_output(f"Gate {j}", "float", f"This lookup's share of light {j}'s gate")
+    tk = dict(taps)
+    tk.update(U0=g.math("ADD", taps["U0"], column), U1=g.math("ADD", taps["U1"], column))
+    t, s, w = g.separate_color(channel.bilinear(g, f"lut:{table}", tk, "mix")[0])
+    nodes = list(lay["specular_rough"])
+    d = g.vmath(
+        "NORMALIZE",
+        g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
+        label="lookup direction",
+    )
+    r_k = g.math("MULTIPLY", s, rough, clamp=True)
+    c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
+    g.set_output("Color", g.vmath("SCALE", _specular_atlas(g, r_k, d, lay, t=c_k), scale=w))
+    if n_lights:
+        w_eff = g.math("MULTIPLY", w, share)
+        for j, m_j in enumerate(from_levels):
+            on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
+            g.set_output(f"Gate {j}", g.math("MULTIPLY", w_eff, on))
+    return g
+
+
 TERMS = ("single", "multiple", "diffuse")
 
 
@@ -220,10 +278,10 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     socket): the share of the level weights on levels without light j
     (lookup_mix.light_gates).
     """
-    nodes = list(lay["specular_rough"])
-    gates = [None] * len(from_levels)
     shape = lay["lut"][table]
     n_rows, n_mu = shape[0], lay["lut"]["mix_n_mu"]
+    lookup_sub = specular_lookup(lay, table, len(from_levels))
+    gates = [None] * len(from_levels)
     t_row = g.math("MULTIPLY", rough, float(n_rows - 1))
     r0 = g.math("MINIMUM", g.math("FLOOR", t_row), float(n_rows - 2))
     frac = g.math("SUBTRACT", t_row, r0)
@@ -231,30 +289,25 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     for dr in (0.0, 1.0):
         y = g.math("DIVIDE", g.math("ADD", r0, dr), float(n_rows - 1))
         taps = channel.table_taps(g, mu, y, shape, count_x=n_mu, width=shape[1])
+        share = frac if dr else g.math("SUBTRACT", 1.0, frac)
         total = None
         for k in range(shape[1] // n_mu):  # the table's lookups per row (lookup_mix.K)
-            tk = dict(taps)
-            if k:
-                shift = float(k * n_mu) / float(shape[1])
-                tk.update(U0=g.math("ADD", taps["U0"], shift), U1=g.math("ADD", taps["U1"], shift))
-            col = channel.bilinear(g, f"lut:{table}", tk, f"mix {int(dr)}{k}")[0]
-            t, s, w = g.separate_color(col)
-            d = g.vmath(
-                "NORMALIZE",
-                g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
-                label=f"lookup {int(dr)}{k} direction",
+            one = g.group(
+                lookup_sub,
+                label=f"lookup {int(dr)}{k}",
+                Normal=n,
+                Reflection=refl_dir,
+                Roughness=rough,
+                Column=float(k * n_mu) / float(shape[1]),
+                **{f"Table {key}": taps[key] for key in _TAPS},
+                **{"Row Share": share},
+                **{f"From Level {j}": m_j for j, m_j in enumerate(from_levels)},
             )
-            r_k = g.math("MULTIPLY", s, rough, clamp=True)
-            c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
-            term = g.vmath("SCALE", _specular_atlas(g, r_k, d, lay, t=c_k), scale=w)
+            term = one["Color"]
             total = term if total is None else g.vmath("ADD", total, term)
-            if from_levels:
-                share = frac if dr else g.math("SUBTRACT", 1.0, frac)
-                w_eff = g.math("MULTIPLY", w, share)
-                for j, m_j in enumerate(from_levels):
-                    on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
-                    part = g.math("MULTIPLY", w_eff, on)
-                    gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
+            for j in range(len(from_levels)):
+                part = one[f"Gate {j}"]
+                gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
         rows.append(total)
     return g.mix(frac, rows[0], rows[1]), gates
 

@@ -79,7 +79,11 @@ def test_bake_command_bakes_saves_and_reports(bpy_empty, tmp_path):
         assert world.imageworks_ibl.status.startswith("OK")
         # the node group was built and saved, pointing at the packed bake
         group = bpy.data.node_groups[summary["node_group"]]
-        used = {n.image.name for n in group.nodes if getattr(n, "image", None) is not None}
+        from addon.blender import nodes
+
+        used = {
+            n.image.name for n in nodes.all_nodes(group) if getattr(n, "image", None) is not None
+        }
         assert set(summary["images"].values()) <= used
     finally:
         ab.unregister()

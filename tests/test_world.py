@@ -415,7 +415,9 @@ def test_node_group_follows_the_bake_and_keeps_material_values(bl, tmp_path):
     assert bpy.data.node_groups[second["node_group"]] == group  # ... the group did not
     assert gn.inputs["Roughness"].default_value == pytest.approx(0.77)
     assert out.inputs["Surface"].links[0].from_node == gn
-    used = {n.image for n in group.nodes if getattr(n, "image", None) is not None}
+    from addon.blender import nodes
+
+    used = {n.image for n in nodes.all_nodes(group) if getattr(n, "image", None) is not None}
     env_used = {im for im in used if datablocks.tag_of(im)["owner"] == w.name_full}
     assert {datablocks.tag_of(im)["bake"] for im in env_used} == {second["bake_id"]}
     assert all(datablocks.is_ours(im) for im in used)  # tables are tagged images too

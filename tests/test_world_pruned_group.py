@@ -101,7 +101,13 @@ def _gold(bpy, group, name):
 
 
 def _q_nodes(group):
-    return [n for n in group.nodes if n.bl_idname == "ShaderNodeTexImage" and _role(n) == "env:Q"]
+    from addon.blender import nodes
+
+    return [
+        n
+        for n in nodes.all_nodes(group)
+        if n.bl_idname == "ShaderNodeTexImage" and _role(n) == "env:Q"
+    ]
 
 
 def _role(node):
@@ -143,6 +149,8 @@ def _render(bpy, engine, path):
 
 
 def test_all_metal_bake_connects_a_group_without_the_diffuse_branch(bl, tmp_path):
+    from addon.blender import nodes
+
     bpy, bake_world, datablocks = bl
     world, first, group, mat, gn, mo = _scene_with_group_material(bpy, bake_world, tmp_path)
     assert first["layout"]["terms"] == ["single", "multiple", "diffuse"]
@@ -160,7 +168,9 @@ def test_all_metal_bake_connects_a_group_without_the_diffuse_branch(bl, tmp_path
     # the same group datablock, rebuilt in place without the Q branch
     assert bpy.data.node_groups[out["node_group"]] == group
     assert _q_nodes(group) == []
-    assert not [n for n in group.nodes if n.bl_idname == "ShaderNodeTexImage" and n.image is None]
+    assert not [
+        n for n in nodes.all_nodes(group) if n.bl_idname == "ShaderNodeTexImage" and n.image is None
+    ]
     assert len(group.nodes) < n_full - 100
     # the material's instance kept its values and its Shader link
     assert gn.inputs["Roughness"].default_value == pytest.approx(GOLD["Roughness"])
@@ -225,6 +235,8 @@ def test_diffuse_albedo_after_an_all_metal_bake_is_flagged_until_a_rebake(bl, tm
 
 
 def test_an_older_all_metal_bake_with_a_q_stand_in_connects_without_the_branch(bl, tmp_path):
+    from addon.blender import nodes
+
     """Files baked before issue 5 stored a zero env:Q and layout diffuse_baked False: the
     group connected to them leaves the branch out too (the stand-in is not read)."""
     bpy, bake_world, datablocks = bl
@@ -239,7 +251,9 @@ def test_an_older_all_metal_bake_with_a_q_stand_in_connects_without_the_branch(b
     world.imageworks_ibl.layout_json = json.dumps(old)
     bake_world.connect_node_group(world)
     assert _q_nodes(group) == []
-    assert not [n for n in group.nodes if n.bl_idname == "ShaderNodeTexImage" and n.image is None]
+    assert not [
+        n for n in nodes.all_nodes(group) if n.bl_idname == "ShaderNodeTexImage" and n.image is None
+    ]
 
 
 def _material_panel():

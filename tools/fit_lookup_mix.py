@@ -210,8 +210,14 @@ def main():
     ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
     ap.add_argument("--lights", type=int, help="lights per bake (default env.bake.DEFAULT_LIGHTS)")
     ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
+    ap.add_argument(
+        "--eval-hdris",
+        help="HDRIs of the evaluation table (default TEST; a TRAIN one is in sample for the fit)",
+    )
     args = ap.parse_args()
-    global LIGHTS_OVERRIDES, EVAL_ROUGH
+    global LIGHTS_OVERRIDES, EVAL_ROUGH, TEST
+    if args.eval_hdris:
+        TEST = tuple(args.eval_hdris.split(","))
     if args.wide_deg is not None:
         LIGHTS_OVERRIDES["lights_wide_deg"] = args.wide_deg
     if args.wide_ratio is not None:

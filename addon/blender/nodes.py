@@ -34,6 +34,22 @@ def own_group(name):
     )
 
 
+def all_nodes(ng):
+    """The nodes of group `ng` and of every group nested in it (each group once): the image
+    nodes of a realised group live in its sub-groups too (.IW Specular Lookup)."""
+    seen, stack, out = set(), [ng], []
+    while stack:
+        tree = stack.pop()
+        if tree is None or tree.name_full in seen:
+            continue
+        seen.add(tree.name_full)
+        for node in tree.nodes:
+            out.append(node)
+            if node.type == "GROUP":
+                stack.append(node.node_tree)
+    return out
+
+
 def _socket(sockets, ident):
     if isinstance(ident, int):
         return sockets[ident]
@@ -71,16 +87,23 @@ def _interface(ng, graph):
 
 
 def _set_const(sock, value):
-    if isinstance(value, (tuple, list)):
-        v = list(value)
-        n = len(sock.default_value)
-        sock.default_value = (v + [1.0] * n)[:n]
-    else:
-        try:
-            sock.default_value = float(value)
-        except TypeError:
-            n = len(sock.default_value)
-            sock.default_value = [float(value)] * n
+    """Set an unlinked input's value; an equal value is left alone (every set triggers a tree
+    update whose cost grows with the tree: bench build)."""
+    cur = sock.default_value
+    if isinstance(value, (tuple, list)) or not isinstance(cur, float):
+        n = len(cur)
+        v = list(value) if isinstance(value, (tuple, list)) else [float(value)] * n
+        want = (v + [1.0] * n)[:n]
+        if [float(c) for c in cur] != [float(x) for x in want]:
+            sock.default_value = want
+    elif cur != float(value):
+        sock.default_value = float(value)
+
+
+def _set_prop(bn, key, value):
+    """setattr unless the property already has the value (each set updates the tree)."""
+    if getattr(bn, key) != value:
+        setattr(bn, key, value)
 
 
 def _depths(graph):
@@ -108,16 +131,16 @@ def _fill(ng, graph, images, groups):
         if node.label:
             bn.label = node.label
         for k, v in fixed.items():
-            setattr(bn, k, v)
+            _set_prop(bn, k, v)
         if node.op:
-            bn.operation = node.op
+            _set_prop(bn, "operation", node.op)
         for k, v in node.props.items():
             if k == "image":
                 if v not in images:
                     raise KeyError(f"{graph.name}: no image for key {v!r}")
                 bn.image = images[v]
             else:
-                setattr(bn, k, v)
+                _set_prop(bn, k, v)
         if node.kind == "group":
             bn.node_tree = groups[node.group]
         d = depth[node.id] + 1

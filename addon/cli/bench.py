@@ -20,6 +20,7 @@ TARGETS = {
     "env": "._bench_env",
     "fresnel": "._bench_fresnel",
     "nodegroup": "._bench_nodegroup",
+    "build": "._bench_build",
     "probe": "._bench_probe",
     "bases": "._bench_bases",
     "needs": "._bench_needs",
