@@ -139,11 +139,13 @@ def _level_index(g, x, nodes):
     return t
 
 
-def _specular_atlas(g, rough, refl_dir, lay, t=None):
+def _specular_atlas(g, rough, refl_dir, lay, t=None, free=None):
     """P(R; rough) from the level atlas: the two nearest levels, exact manual bilinear each.
 
     The tile of level l comes from the directory image (Closest): (x0, y0, width, height).
-    t: the level coordinate of rough, when the caller has it (_level_index).
+    t: the level coordinate of rough, when the caller has it (_level_index). A bake with
+    light-free copies has a second directory row (layout "specular_atlas" "free_rough"): free
+    (a 0/1 socket) picks it; without free, row 0 (the levels as scheduled).
     """
     nodes = list(lay["specular_rough"])
     count = len(nodes)
@@ -157,7 +159,9 @@ def _specular_atlas(g, rough, refl_dir, lay, t=None):
     for dl in (0.0, 1.0):
         lev = g.math("MINIMUM", g.math("ADD", l0, dl), float(count - 1))
         u = g.math("DIVIDE", g.math("ADD", lev, 0.5), float(count))
-        tile, height = g.image("env:spec_dir", g.combine_xyz(u, 0.5), label="level tile")
+        rows = 2 if "free_rough" in atlas else 1
+        v = 0.5 / rows if free is None else g.math("MULTIPLY_ADD", free, 0.5, 0.25)
+        tile, height = g.image("env:spec_dir", g.combine_xyz(u, v), label="level tile")
         x0, y0, width = g.separate_color(tile)
         taps = g.group(
             equirect_taps.build(),
@@ -181,6 +185,19 @@ def _specular_atlas(g, rough, refl_dir, lay, t=None):
 #: with it (nodes.build).
 SPECULAR_LOOKUP = ".IW Specular Lookup"
 _TAPS = ("U0", "U1", "V0", "V1", "Fx", "Fy")
+
+
+def free_switch(g, rough, lay):
+    """1 where the pixel reads the light-free levels and shades every light exactly (rough >=
+    the bake's free_rough, lookup_mix.is_free), else 0; None for a bake without copies."""
+    free_rough = lay.get("specular_atlas", {}).get("free_rough")
+    if free_rough is None:
+        return None
+    return g.math("GREATER_THAN", rough, float(free_rough) - FREE_EPS, label="lights free")
+
+
+#: Tolerance of the free-pixel test (addon/core/lookup_mix.FREE_EPS; a test checks they agree).
+FREE_EPS = 1e-6
 
 
 def specular_lookup(lay, table, n_lights=0):
@@ -211,6 +228,12 @@ def specular_lookup(lay, table, n_lights=0):
         g.add_input(f"From Level {j}", "float", f"First level without light {j}")
         for j in range(n_lights)
     ]
+    has_free = n_lights > 0 and "free_rough" in lay.get("specular_atlas", {})
+    free = None
+    if has_free:
+        free = g.add_input(
+            "Lights Free", "float", "1: read the light-free levels, every gate open", default=0.0
+        )
     g.add_output("Color", "color", "w times the prefiltered radiance of the lookup")
     for j in range(n_lights):
         g.add_output(f"Gate {j}", "float", f"This lookup's share of light {j}'s gate")
@@ -225,11 +248,14 @@ def specular_lookup(lay, table, n_lights=0):
     )
     r_k = g.math("MULTIPLY", s, rough, clamp=True)
     c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
-    g.set_output("Color", g.vmath("SCALE", _specular_atlas(g, r_k, d, lay, t=c_k), scale=w))
+    col = _specular_atlas(g, r_k, d, lay, t=c_k, free=free)
+    g.set_output("Color", g.vmath("SCALE", col, scale=w))
     if n_lights:
         w_eff = g.math("MULTIPLY", w, share)
         for j, m_j in enumerate(from_levels):
             on = g.math("ADD", g.math("SUBTRACT", c_k, m_j), 1.0, clamp=True)
+            if free is not None:
+                on = g.math("MAXIMUM", on, free)
             g.set_output(f"Gate {j}", g.math("MULTIPLY", w_eff, on))
     return g
 
@@ -281,6 +307,8 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     shape = lay["lut"][table]
     n_rows, n_mu = shape[0], lay["lut"]["mix_n_mu"]
     lookup_sub = specular_lookup(lay, table, len(from_levels))
+    free = free_switch(g, rough, lay) if from_levels else None  # rung 5 only
+    extra = {} if free is None else {"Lights Free": free}
     gates = [None] * len(from_levels)
     t_row = g.math("MULTIPLY", rough, float(n_rows - 1))
     r0 = g.math("MINIMUM", g.math("FLOOR", t_row), float(n_rows - 2))
@@ -302,6 +330,7 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
                 **{f"Table {key}": taps[key] for key in _TAPS},
                 **{"Row Share": share},
                 **{f"From Level {j}": m_j for j, m_j in enumerate(from_levels)},
+                **extra,
             )
             term = one["Color"]
             total = term if total is None else g.vmath("ADD", total, term)

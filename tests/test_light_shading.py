@@ -123,6 +123,63 @@ def test_a_scheduled_light_stays_in_the_levels_below_its_from_level():
         assert np.all(ratio > 0.97) if lev < 2 else np.all(ratio < 0.9), (lev, ratio)
 
 
+def test_rough_pixels_get_light_free_copies_of_the_levels_they_read():
+    """EnvConfig.lights_free_rough: the levels a pixel >= it reads (lookup_mix.free_first_level
+    on) that keep a light get a copy with every light out, the same as a bake that takes every
+    light out of every level; the levels as scheduled are unchanged; write/load keep them."""
+    from addon.core import lookup_mix
+
+    env = _sun_and_disc_env()
+    b = bake.bake_environment(env, SCHEDULED)
+    off = bake.bake_environment(env, dataclasses.replace(SCHEDULED, lights_free_rough=None))
+    out = dataclasses.replace(SCHEDULED, lights_wide_ratio=0.0, lights_compact_ratio=0.0)
+    all_out = bake.bake_environment(env, out)
+    m = light_shading.as_array(b.lights)[:, light_shading.FROM_LEVEL]
+    first = lookup_mix.free_first_level(
+        b.specular_rough, SCHEDULED.lights_free_rough, lookup_mix.load()["residual"]
+    )
+    want = [i for i in range(first, len(b.specular)) if i < m.max()]
+    assert want and b.lights_free_rough == SCHEDULED.lights_free_rough
+    assert [i for i, f in enumerate(b.specular_free) if f is not None] == want
+    assert off.specular_free is None and off.lights_free_rough is None
+    for i in want:
+        np.testing.assert_allclose(b.specular_free[i], all_out.specular[i], rtol=1e-5, atol=1e-6)
+        assert not np.allclose(b.specular_free[i], b.specular[i], rtol=0.05)  # the disc left
+    for img, ref in zip(b.specular, off.specular, strict=True):
+        np.testing.assert_array_equal(img, ref)
+    with tempfile.TemporaryDirectory() as tmp:
+        b.write(tmp)
+        back = bake.EnvBake.load(tmp)
+    assert back.lights_free_rough == b.lights_free_rough
+    for f, g in zip(back.specular_free, b.specular_free, strict=True):
+        assert (f is None) == (g is None)
+        if f is not None:
+            np.testing.assert_allclose(f, g, rtol=1e-3)  # EXR half/float storage
+
+
+def test_free_pixels_never_read_below_the_first_copied_level():
+    """Every lookup of the shipped residual table, for every pixel roughness >= free_rough,
+    reads levels >= free_first_level on the default levels (else a free pixel would read a
+    level that still holds a light whose gate is open)."""
+    from addon.core import lookup_mix
+    from addon.core.env import prefilter
+
+    table = lookup_mix.load()["residual"]
+    free_rough = bake.EnvConfig().lights_free_rough
+    levels = list(prefilter.DEFAULT_ROUGH)
+    first = lookup_mix.free_first_level(levels, free_rough, table)
+    rough = np.linspace(free_rough, 1.0, 400)
+    i0, f = lookup_mix.rows_at(table, rough)
+    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    for dr, share in ((0, 1.0 - f), (1, f)):
+        row = i0 + dr
+        for k in range(keys.shape[1]):
+            read = (w[row, :, k].max(axis=1) > 0) & (share > 0)
+            x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)[read]
+            c = np.interp(x, levels, np.arange(len(levels)))
+            assert np.all(np.floor(c + 1e-9) >= first), (k, x.min())
+
+
 def test_light_gates_are_the_lookups_level_shares():
     """light_gates: 1 for a light out of every level, 0 for one in every level, and for the
     plain lookup (the mirror table) the level weight on levels >= m_j."""

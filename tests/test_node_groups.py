@@ -361,9 +361,33 @@ def test_specular_atlas_is_shelf_packed():
     assert covered.max() == 1
 
 
-def _lit_setup(seed=21, from_level=(0, 3)):
+def test_specular_atlas_with_free_copies_has_a_second_directory_row():
+    """Row 1 of the directory points at each level's light-free copy, or at the level itself."""
+    levels = [np.full((h, 2 * h, 3), float(i), np.float32) for i, h in enumerate((8, 4, 4, 2))]
+    free = [None, np.full((4, 8, 3), 10.0, np.float32), None, np.full((2, 4, 3), 13.0, np.float32)]
+    atlas, directory = node_images.specular_atlas(levels, free)
+    assert directory.shape[:2] == (2, 4)
+    for lev in range(4):
+        want = levels[lev] if free[lev] is None else free[lev]
+        for row in (0, 1):
+            x0, y0, w, h = directory[row, lev].astype(int)
+            tile = atlas[y0 : y0 + h, x0 : x0 + w, :3]
+            expect = levels[lev] if row == 0 else want
+            np.testing.assert_array_equal(tile, expect[::-1])
+    assert not np.array_equal(directory[0, 1], directory[1, 1])
+    np.testing.assert_array_equal(directory[0, 0], directory[1, 0])
+
+
+def test_free_test_agrees_with_the_core():
+    from addon.core import lookup_mix
+
+    assert imageworks_ibl.FREE_EPS == lookup_mix.FREE_EPS
+
+
+def _lit_setup(seed=21, from_level=(0, 3), free_rough=None):
     """The stand-in bake plus two lights (light_shading.lights_array rows) and its images; the
-    softbox is scheduled (taken out of levels 3 and up only), so rung 5 gates it."""
+    softbox is scheduled (taken out of levels 3 and up only), so rung 5 gates it. free_rough:
+    also light-free copies of levels 2-4 (other random maps), read from that roughness on."""
     from addon.core import light_shading
 
     bake = make_bake()
@@ -376,8 +400,39 @@ def _lit_setup(seed=21, from_level=(0, 3)):
     bake.lights[:, 4:7] = rng.uniform(1.0, 30.0, (2, 3))
     bake.lights[:, 7] = (1e-4, 0.1)
     bake.lights[:, light_shading.FROM_LEVEL] = from_level
+    if free_rough is not None:
+        free_rng = seeded_rng(seed + 1)
+        bake.specular_free = [
+            free_rng.uniform(0.05, 2.0, img.shape).astype(np.float32) if 2 <= i <= 4 else None
+            for i, img in enumerate(bake.specular)
+        ]
+        bake.lights_free_rough = free_rough
     images, layout = node_images.node_images(bake)
     return bake, images, layout
+
+
+@pytest.mark.parametrize("name", ["gold", "mixed"])
+def test_rough_pixels_read_the_light_free_levels(name):
+    """Rung 5 on a bake with light-free copies: below free_rough the group reads the levels as
+    scheduled, from it on the copies with every gate open, as split_model does; the switch is
+    real (the copies are other maps, so the radiance changes across it)."""
+    bake, images, layout = _lit_setup(free_rough=0.35)
+    _, images_off, layout_off = _lit_setup()
+    assert layout["specular_atlas"]["free_rough"] == 0.35
+    graph = imageworks_ibl.build(layout, lookup="lights")
+    graph_off = imageworks_ibl.build(layout_off, lookup="lights")
+    n, v = random_points(60, seed=17)
+    base, refl, tint, _ = MATERIALS[name]
+    for x in (0.3, 0.35, 0.45, 0.6):
+        got = run_spec(graph, images, n, v, base, refl, tint, x)["Color"]
+        want = split_model.radiance(bake, n, v, base, refl, tint, x, lookup="lights")
+        rel = np.abs(got - want) / want
+        assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, x, rel.max())
+        off = run_spec(graph_off, images_off, n, v, base, refl, tint, x)["Color"]
+        if x < 0.35:
+            np.testing.assert_allclose(got, off, rtol=1e-6)
+        else:
+            assert np.abs(got - off).max() > 1e-3 * np.abs(off).max(), x
 
 
 @pytest.mark.parametrize("lookup", ["fitted", "lights"])

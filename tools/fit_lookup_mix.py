@@ -87,7 +87,9 @@ class Scene:
         if which == "full":
             full = self.full
             return lambda x, d: split_model.level_mix(full.specular, full.specular_rough, x, d)
-        return residual_mix(self.lit, self.each_light(rough) / self.e(rough)[None, :, None])
+        return residual_mix(
+            self.lit, self.each_light(rough) / self.e(rough)[None, :, None], rough=rough
+        )
 
     def ref(self, rough):
         if rough not in self._ref:
@@ -134,15 +136,21 @@ class Scene:
         }
 
 
-def residual_mix(bake, each):
+def residual_mix(bake, each, rough=None):
     """level_mix(x, d) of a bake with lights plus, per lookup, the lights its levels leave out:
     each (L, P, 3) is every light's exact single scatter over E, weighted by the lookup's share
-    of levels without it (lookup_mix.level_share), so a lookup column carries its own share."""
+    of levels without it (lookup_mix.level_share), so a lookup column carries its own share.
+    A pixel roughness `rough` >= the bake's lights_free_rough reads the light-free levels with
+    every light out (split_model.free_levels), as the node group does."""
     from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
+    levels_read = bake.specular
+    if rough is not None and getattr(bake, "specular_free", None) is not None:
+        if lookup_mix.is_free(rough, bake.lights_free_rough):
+            levels_read, from_level = split_model.free_levels(bake), np.zeros_like(from_level)
 
     def mixed(x, d):
         share = lookup_mix.level_share(x, bake.specular_rough, from_level)  # (P, L)
-        levels = split_model.level_mix(bake.specular, bake.specular_rough, x, d)
+        levels = split_model.level_mix(levels_read, bake.specular_rough, x, d)
         return levels + np.einsum("pl,lpc->pc", share, each)
 
     return mixed

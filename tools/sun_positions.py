@@ -120,7 +120,7 @@ def rung5(bake, normals, mu, rough, disc=False):
         beta = np.clip((max(rough * rough, 1e-4) / np.maximum(rho, 1e-9) - lo) / (hi - lo), 0, 1)
         beta = (beta * beta * (3.0 - 2.0 * beta))[:, None, None]
         each = beta * each + (1.0 - beta) * disc_lights(lights, normals, mu, rough)
-    mixed = residual_mix(bake, each)
+    mixed = residual_mix(bake, each, rough=rough)
     return e[:, None] * lookup_mix.predict(mixed, normals, refl, mu, rough, _residual_table())
 
 

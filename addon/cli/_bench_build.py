@@ -61,9 +61,8 @@ def run(args, progress):
         sizes = {name: len(g.nodes) for name, g in graph.all_groups().items()}
         rows.append((lookup, sizes, min(first), min(again)))
     print("node group build (nodes.build), default layout with 3 lights, best of", REPEATS)
-    print(
-        f"{'lookup':12s} {'trees':>5s} {'nodes':>6s} {'largest':>8s} {'first s':>8s} {'rebuild s':>9s}"
-    )
+    head = ("trees", 5), ("nodes", 6), ("largest", 8), ("first s", 8), ("rebuild s", 9)
+    print(f"{'lookup':12s} " + " ".join(f"{h:>{w}s}" for h, w in head))
     for lookup, sizes, first, again in rows:
         print(
             f"{lookup:12s} {len(sizes):5d} {sum(sizes.values()):6d} {max(sizes.values()):8d} "

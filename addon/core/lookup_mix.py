@@ -145,6 +145,49 @@ def level_share(x, level_rough, from_level):
     return np.clip(np.reshape(c, (-1, 1)) - m + 1.0, 0.0, 1.0)
 
 
+def free_lowest_read(table, free_rough):
+    """The lowest roughness clamp(s rough) that a lookup of `table` reads for a pixel of
+    roughness >= free_rough: a row i is read by pixels in (rough_{i-1}, rough_{i+1}), so its
+    lookups' widths s count from max(free_rough, rough_{i-1}) (lookups with weight 0 are not
+    read)."""
+    nodes = np.asarray(table["rough"], np.float64)
+    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    used = w.max(axis=1) > 0  # (rows, K)
+    lowest = 1.0
+    for i in range(nodes.size):
+        hi = nodes[min(i + 1, nodes.size - 1)]
+        if hi < free_rough:
+            continue
+        lo = max(float(free_rough), float(nodes[max(i - 1, 0)]))
+        for k in np.nonzero(used[i])[0]:
+            lowest = min(lowest, float(np.clip(keys[i, k, 1] * lo, 0.0, 1.0)))
+    return lowest
+
+
+def free_first_level(level_rough, free_rough, table):
+    """The first level a pixel of roughness >= free_rough reads through `table`'s lookups (at
+    roughness x a lookup reads levels floor(c(x)) and floor(c(x)) + 1, light_gates). The
+    bake's light-free copies start there (env/bake.EnvConfig.lights_free_rough)."""
+    nodes = np.asarray(level_rough, np.float64)
+    x = free_lowest_read(table, free_rough)
+    c = np.interp(x, nodes, np.arange(nodes.size, dtype=np.float64))
+    return int(np.floor(c + 1e-9))
+
+
+def is_free(rough, free_rough):
+    """Pixels whose every light is shaded exactly and whose lookups read the light-free levels
+    (rough >= free_rough; None: none). The node group's test is rough > free_rough - FREE_EPS
+    in float32, so both agree at free_rough itself."""
+    rough = np.asarray(rough, np.float64)
+    if free_rough is None:
+        return np.zeros(rough.shape, bool)
+    return rough > float(free_rough) - FREE_EPS
+
+
+#: Tolerance of the free-pixel test (is_free; the node group uses the same constant).
+FREE_EPS = 1e-6
+
+
 #: Floor of the relative term's denominator, as a fraction of the case's mean (fit_weights).
 REL_FLOOR = 0.05
 

@@ -6,7 +6,8 @@ node_images(bake, lut_dir) -> (images, layout)
     lut:EF_basis, lut:EF_coeff                       rank-4 E_F basis (ef_basis.py)
     lut:mix_full, lut:mix_residual                   fitted lookup pairs (lookup_mix.py)
     env:spec_atlas prefiltered single-scatter levels shelf-packed (default sampling)
-    env:spec_dir   (1, L) directory: texel l = (x0, y0, width, height) of level l's tile
+    env:spec_dir   (1, L) directory: texel l = (x0, y0, width, height) of level l's tile;
+                   (2, L) with the light-free copies of a bake with lights (row 1, the top)
     env:spec:<l>   level l alone, for Environment Texture Linear (specular_sampling
                    "environment")
     env:lights     (1, 2 L) extracted lights (bakes with lights only; lights_image)
@@ -94,16 +95,20 @@ def q_atlas(rows):
     return out
 
 
-def specular_atlas(levels):
+def specular_atlas(levels, free=None):
     """The levels shelf-packed into one image, and the directory of their tiles.
 
     Tiles are placed by decreasing height, left to right on shelves as wide as the widest tile,
     shelves stacked bottom-up (Blender orientation); each tile keeps its own texels, so the
     lookup (equirect_taps, tile offsets from the directory) is unchanged. Returns (atlas
-    (H, W, 4), directory (1, L, 4) with texel l = (x0, y0, W_l, H_l) in texels). Unused
-    atlas texels are 0.
+    (H, W, 4), directory (rows, L, 4) with texel l = (x0, y0, W_l, H_l) in texels). Unused
+    atlas texels are 0. free (EnvBake.specular_free): per level a light-free copy or None;
+    with it the directory has a second row (the top one), texel l = the copy's tile, or level
+    l's own where it has none.
     """
-    tiles = [_rgba(np.asarray(img)[::-1]) for img in levels]
+    free = list(free) if free is not None else []
+    extra = [(lev, img) for lev, img in enumerate(free) if img is not None]
+    tiles = [_rgba(np.asarray(img)[::-1]) for img in list(levels) + [im for _, im in extra]]
     width = max(t.shape[1] for t in tiles)
     order = sorted(range(len(tiles)), key=lambda i: (-tiles[i].shape[0], i))
     places, shelf_y, shelf_h, x = {}, 0, 0, 0
@@ -115,11 +120,15 @@ def specular_atlas(levels):
         x, shelf_h = x + w, max(shelf_h, h)
     height = shelf_y + shelf_h
     atlas = np.zeros((height, width, 4), np.float32)
-    directory = np.zeros((1, len(tiles), 4), np.float32)
-    for lev, t in enumerate(tiles):
-        x0, y0 = places[lev]
+    n = len(levels)
+    directory = np.zeros((2 if extra else 1, n, 4), np.float32)
+    for i, t in enumerate(tiles):
+        x0, y0 = places[i]
         atlas[y0 : y0 + t.shape[0], x0 : x0 + t.shape[1]] = t
-        directory[0, lev] = (x0, y0, t.shape[1], t.shape[0])
+        if i < n:
+            directory[:, i] = (x0, y0, t.shape[1], t.shape[0])
+        else:
+            directory[1, extra[i - n][0]] = (x0, y0, t.shape[1], t.shape[0])
     return atlas, directory
 
 
@@ -143,9 +152,12 @@ def env_images(bake, specular_sampling="atlas"):
     if len(rough) != len(bake.specular) or bool(np.any(np.diff(rough) <= 0)):
         raise LayoutError(f"specular_rough must increase, one per level: {rough}")
     if specular_sampling == "atlas":
-        atlas, directory = specular_atlas(bake.specular)
+        free = getattr(bake, "specular_free", None)
+        atlas, directory = specular_atlas(bake.specular, free)
         images["env:spec_atlas"], images["env:spec_dir"] = atlas, directory
         spec_layout = {"width": atlas.shape[1], "height": atlas.shape[0]}
+        if directory.shape[0] == 2:
+            spec_layout["free_rough"] = float(bake.lights_free_rough)
     elif specular_sampling == "environment":
         for lev, img in enumerate(bake.specular):
             images[f"env:spec:{lev}"] = _rgba(np.asarray(img)[::-1])

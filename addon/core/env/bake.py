@@ -90,6 +90,14 @@ class EnvConfig:
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
     #: against 6.0% in the levels; docs/beyond_split_sum.md "Sharp lobes").
     lights_compact_ratio: float = 0.75
+    #: Pixel roughness from which every light is shaded exactly and the lookups read light-free
+    #: copies of the levels (EnvBake.specular_free; None: off). The schedule above serves a
+    #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
+    #: wide lights, so it reads copies with all lights out from here on (tools/
+    #: fit_lookup_mix.py --eval-only, single scatter, rung 5: all lights out of every level is
+    #: as good or better at rough >= 0.35 on the 8 bundled HDRIs and worse at 0.3 on forest;
+    #: docs/beyond_split_sum.md "Light-free levels for rough pixels").
+    lights_free_rough: float | None = 0.35
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -123,12 +131,21 @@ class EnvBake:
     #: (lights_max, 8) extracted lights (light_shading.lights_array) or None (no extraction):
     #: the specular levels are then the residual's.
     lights: np.ndarray | None = None
+    #: Per specular level, a copy with every light taken out, or None where the level has them
+    #: all out already or no pixel >= lights_free_rough reads it (EnvConfig.lights_free_rough);
+    #: None: no copies (no lights, or the option off).
+    specular_free: list | None = None
+    lights_free_rough: float | None = None
 
     def images(self):
         """(name, kind, params, image) for every stored image, in file order."""
         out = []
         for i, (img, rough) in enumerate(zip(self.specular, self.specular_rough, strict=True)):
             out.append((f"specular_{i}", "specular", {"level": i, "rough": rough}, img))
+        for i, img in enumerate(self.specular_free or []):
+            if img is not None:
+                params = {"level": i, "rough": self.specular_rough[i]}
+                out.append((f"specular_free_{i}", "specular_free", params, img))
         for i, (img, rough) in enumerate(zip(self.multiple, self.multiple_rough, strict=True)):
             out.append((f"multiple_{i}", "multiple", {"level": i, "rough": rough}, img))
         for i, rough in enumerate(self.diffuse_rough):
@@ -181,6 +198,7 @@ class EnvBake:
             "diffuse_r": list(map(float, self.diffuse_r)),
             "images": entries,
             "lights": None if self.lights is None else np.asarray(self.lights).tolist(),
+            "lights_free_rough": self.lights_free_rough,
             **self.info,
         }
         with open(os.path.join(out_dir, MANIFEST), "w") as f:
@@ -207,6 +225,8 @@ class EnvBake:
         n_s, n_m = len(man["specular_rough"]), len(man["multiple_rough"])
         dr, dg = man["diffuse_rough"], man["diffuse_r"]
         info = {k: man[k] for k in ("source", "config", "bright_texels") if k in man}
+        free = [imgs.get(f"specular_free_{i}") for i in range(n_s)]
+        free = free if any(f is not None for f in free) else None
         return cls(
             specular=[imgs[f"specular_{i}"] for i in range(n_s)],
             specular_rough=man["specular_rough"],
@@ -217,6 +237,8 @@ class EnvBake:
             diffuse_r=dg,
             info=info,
             lights=None if man.get("lights") is None else np.asarray(man["lights"], np.float64),
+            specular_free=free,
+            lights_free_rough=man.get("lights_free_rough") if free else None,
         )
 
 
@@ -242,6 +264,18 @@ def light_from_levels(spreads, level_rough, config=EnvConfig()):
     return out
 
 
+def _free_level_indices(level_rough, from_level, config):
+    """Levels that get a light-free copy: those a pixel >= lights_free_rough reads
+    (lookup_mix.free_first_level on) that keep at least one light (index < max m_j)."""
+    if config.lights_free_rough is None or not from_level:
+        return []
+    from .. import lookup_mix
+
+    table = lookup_mix.load(config.lut_dir)["residual"]
+    first = lookup_mix.free_first_level(level_rough, config.lights_free_rough, table)
+    return [i for i in range(first, len(level_rough)) if i < max(from_level)]
+
+
 def bake_terms(image, config=EnvConfig(), progress=None):
     """Bake every term from a prepared working image (2:1, power-of-two width, sanitised)."""
     cfg = config
@@ -259,7 +293,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
                 f"got {cfg.specular_keep}"
             )
         levels = [levels[i] for i in keep]
-    extracted = None
+    extracted, free_idx = None, []
     sources = [(list(range(len(levels))), image, pyr, lights)]  # (level indices, source...)
     if cfg.lights_max > 0:
         compact = np.radians(cfg.lights_max_spread_deg)
@@ -277,6 +311,10 @@ def bake_terms(image, config=EnvConfig(), progress=None):
         for lev in range(len(levels)):
             out_of = tuple(j for j, m in enumerate(from_level) if m <= lev)
             groups.setdefault(out_of, []).append(lev)
+        free_idx = _free_level_indices([lv[0] for lv in levels], from_level, cfg)
+        if free_idx:
+            everything = tuple(range(len(ext.lights)))
+            groups.setdefault(everything, [])
         sources = []
         for out_of, idx in groups.items():
             if not out_of:  # no light taken out: the whole image, split and pyramid above
@@ -285,22 +323,28 @@ def bake_terms(image, config=EnvConfig(), progress=None):
             kept = [j for j in range(len(ext.lights)) if j not in out_of]
             src = ext.residual_keeping(kept)
             src_res, src_bright = bright_mod.split(src, cfg.bright_tau, cfg.bright_max)
-            sources.append((idx, src, hdri_mod.pyramid(src_res), src_bright))
+            src_pyr = hdri_mod.pyramid(src_res)
+            if idx:
+                sources.append((idx, src, src_pyr, src_bright))
+            if free_idx and not kept:  # every light out: the free copies read this source
+                sources.append(([("free", i) for i in free_idx], src, src_pyr, src_bright))
         if progress:
             share = ext.lights_energy / max(ext.total_energy, 1e-300)
             progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
     specular = [None] * len(levels)
+    specular_free = [None] * len(levels) if extracted is not None and free_idx else None
     for idx, src, src_pyr, src_bright in sources:
+        targets = [(specular_free, i[1]) if isinstance(i, tuple) else (specular, i) for i in idx]
         imgs = prefilter.prefilter(
             src_pyr,
-            [levels[i] for i in idx],
+            [levels[i] for _, i in targets],
             progress,
             bright=src_bright,
             level0=src,
             tail=cfg.specular_tail,
         )
-        for i, img in zip(idx, imgs, strict=True):
-            specular[i] = img
+        for (target, i), img in zip(targets, imgs, strict=True):
+            target[i] = img
 
     def zonal(kernel_list, out_h, factor):
         out_h = min(int(out_h), work_h)
@@ -339,6 +383,8 @@ def bake_terms(image, config=EnvConfig(), progress=None):
         specular=specular,
         specular_rough=[lv[0] for lv in levels],
         lights=extracted,
+        specular_free=specular_free,
+        lights_free_rough=cfg.lights_free_rough if specular_free is not None else None,
         multiple=multiple,
         multiple_rough=list(cfg.multiple_rough),
         diffuse=diffuse,
