@@ -110,9 +110,12 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
     assert np.all(pixels[corner][:, 3] < 1e-3)
 
 
-def lit_bake():
-    """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5."""
+def lit_bake(free=False):
+    """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5.
+    free: also light-free copies of levels 1-3 (other smooth maps), read from rough 0.35 on
+    (PARAMS' 0.37 reads them, with every gate open)."""
     from addon.core import light_shading
+    from addon.core.env.equirect import directions
 
     b = smooth_bake()
     d = np.array([[0.3, -0.8, 0.52], [-0.6, -0.3, -0.74]])
@@ -122,21 +125,32 @@ def lit_bake():
     b.lights[:, 3] = (0.02, 0.15)  # spread (rad)
     b.lights[:, 4:7] = ((5.0, 4.0, 3.0), (1.0, 2.0, 0.5))
     b.lights[:, 7] = (1e-3, 0.07)
+    if free:
+        b.specular_free = [None] * len(b.specular)
+        for i in (1, 2, 3):
+            h = b.specular[i].shape[0]
+            d = directions(h, 2 * h)
+            val = 0.6 + 0.3 * d[..., 1] - 0.2 * d[..., 0] * d[..., 2]
+            b.specular_free[i] = np.stack([val, 1.1 * val, 0.9 - 0.1 * d[..., 0]], -1).astype(
+                np.float32
+            )
+        b.lights_free_rough = 0.35
     return b
 
 
-@pytest.mark.parametrize("lookup", ["fitted", "lights"])
+@pytest.mark.parametrize("lookup", ["fitted", "lights", "lights-free"])
 @pytest.mark.parametrize("engine,rtol", [("eevee", EEVEE_RTOL), ("cycles", CYCLES_RTOL)])
 def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
     """Rungs 4 and 5 (two fitted lookups; lights through .IW Light plus the residual's pair)
-    in Eevee and Cycles: the same film-precision tolerance as the default rung."""
+    in Eevee and Cycles: the same film-precision tolerance as the default rung. lights-free:
+    rung 5 on a bake with light-free copies, which a pixel at PARAMS' roughness reads."""
     from addon.blender import probe
 
+    bake = lit_bake(free=lookup == "lights-free")
+    lookup = lookup.removesuffix("-free")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, f"probe_{engine}_{lookup}.exr")
-        pixels, arrays, graph = probe.render_probe(
-            lit_bake(), PARAMS, SIZE, engine, out, lookup=lookup
-        )
+        pixels, arrays, graph = probe.render_probe(bake, PARAMS, SIZE, engine, out, lookup=lookup)
     want, core, _ = expected(arrays, graph, SIZE)
     rel = np.abs(pixels[core][:, :3] - want) / np.abs(want)
     print(engine, lookup, "max rel", rel.max(), "mean rel", rel.mean())

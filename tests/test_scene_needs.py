@@ -188,3 +188,20 @@ def test_node_arrays_match_the_node_images_and_store_no_q_without_diffuse():
     assert not old_layout["diffuse_baked"]
     for k in arrays:
         np.testing.assert_array_equal(arrays[k], old[k])
+
+
+def test_light_free_levels_are_baked_only_for_scenes_with_rough_pixels():
+    """EnvConfig.lights_free_rough serves pixels of rough >= it (rung 5): a scene whose
+    materials all stay below it bakes no copies; one that reaches it (or no material: the full
+    bake) keeps the option; a material that later crosses it on a rung-5 bake is reported."""
+    free = sn.DEFAULT.lights_free_rough
+    smooth = sn.plan_bake([M("gold", roughness=free - 0.1, **GOLD)])
+    rough = sn.plan_bake([M("gold", roughness=free, **GOLD)])
+    assert smooth.config().lights_free_rough is None
+    assert rough.config().lights_free_rough == free
+    assert sn.plan_bake([]).config().lights_free_rough == free
+    changed = [M("gold", roughness=free + 0.01, **GOLD)]
+    msgs = sn.uncovered(smooth, changed, lights=True)
+    assert any("light-free" in m for m in msgs), msgs
+    assert not any("light-free" in m for m in sn.uncovered(smooth, changed))  # other rungs
+    assert not any("light-free" in m for m in sn.uncovered(rough, changed, lights=True))

@@ -380,7 +380,10 @@ def bake_coverage(scene, world=None, materials=None):
     if plan is None:
         return out
     mats = scene_materials(scene) if materials is None else materials
-    return out + scene_needs.uncovered(plan, mats)
+    env = baked_images(world)
+    layout = (_layout_of(world, env) if env else None) or {}
+    lights = bool(layout) and specs.group_lookup(layout) == "lights"
+    return out + scene_needs.uncovered(plan, mats, lights=lights)
 
 
 def cycles_warnings(scene, world):

@@ -129,9 +129,14 @@ class BakePlan:
         """The EnvConfig that bakes exactly this plan (other settings from `base`)."""
         n_spec = len(prefilter.level_roughness(base.specular_levels))
         keep = None if self.specular_keep == tuple(range(n_spec)) else self.specular_keep
+        # Light-free copies (rung 5) serve pixels of rough >= lights_free_rough only.
+        free = base.lights_free_rough
+        if free is not None and self.materials and self.rough_range[1] < free:
+            free = None
         return dataclasses.replace(
             base,
             specular_keep=keep,
+            lights_free_rough=free,
             multiple_rough=tuple(base.multiple_rough[i] for i in self.multiple_keep),
             diffuse_rough=tuple(base.diffuse_rough[i] for i in self.diffuse_rough_keep),
             diffuse_r=tuple(base.diffuse_r[i] for i in self.diffuse_r_keep),
@@ -272,7 +277,7 @@ def _names(mats):
     return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
 
-def uncovered(baked, materials, base=DEFAULT):
+def uncovered(baked, materials, base=DEFAULT, lights=False):
     """What the current materials need that the bake `baked` (a BakePlan) lacks: a list of
     messages, empty when the bake covers them (then the node group's lookups are the full
     bake's). Used by the world and material panels when an artist changes a material after
@@ -294,6 +299,14 @@ def uncovered(baked, materials, base=DEFAULT):
         out.append(
             f"roughness {lo:.3g}..{hi:.3g} used ({_names(who)}), the bake covers {have}: "
             "rebake the world"
+        )
+    free = base.lights_free_rough
+    if lights and free is not None and hi >= free and baked.rough_range[1] < free:
+        rough_ones = [m for m in mats if _range([m.roughness])[1] >= free]
+        out.append(
+            f"roughness {hi:.3g} used ({_names(rough_ones)}), the bake was planned for "
+            f"<= {baked.rough_range[1]:.3g} and has no light-free levels for rough >= "
+            f"{free:g} (rung 5): rebake the world"
         )
     diff = [m for m in mats if diffuse_channels(m)]
     if diff and not baked.needs_diffuse:
