@@ -207,6 +207,8 @@ def specular_lookup(lay, table, n_lights=0):
     Color = w P(normalize(n + t (R - n)); clamp(s rough)) from the level atlas
     (_specular_atlas); Gate j = w Share clamp(c - m_j + 1, 0, 1), c the level coordinate of
     clamp(s rough) and m_j = From Level j, light j's first level (lookup_mix.light_gates).
+    On a bake with light-free copies (rung 5), Lights Free = 1 reads them (the directory's
+    second row) and opens every gate: Gate j = w Share (free_switch).
 
     A sub-group so that the main group stays small: Blender updates a node tree on every
     node, link and value set while it is built, at a cost that grows with the tree, so one
