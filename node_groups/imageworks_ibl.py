@@ -187,13 +187,15 @@ SPECULAR_LOOKUP = ".IW Specular Lookup"
 _TAPS = ("U0", "U1", "V0", "V1", "Fx", "Fy")
 
 
-def free_switch(g, rough, lay):
-    """1 where the pixel reads the light-free levels and shades every light exactly (rough >=
-    the bake's free_rough, lookup_mix.is_free), else 0; None for a bake without copies."""
+def free_switch(g, row_rough, lay):
+    """1 for a table row whose lookups read the light-free levels and open every light's gate
+    (its roughness >= the bake's free_rough, lookup_mix.is_free), else 0; None for a bake
+    without copies. Per row, not per pixel: a pixel between rows blends a scheduled and a free
+    row linearly, so the radiance stays continuous in roughness."""
     free_rough = lay.get("specular_atlas", {}).get("free_rough")
     if free_rough is None:
         return None
-    return g.math("GREATER_THAN", rough, float(free_rough) - FREE_EPS, label="lights free")
+    return g.math("GREATER_THAN", row_rough, float(free_rough) - FREE_EPS, label="row free")
 
 
 #: Tolerance of the free-pixel test (addon/core/lookup_mix.FREE_EPS; a test checks they agree).
@@ -309,17 +311,17 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     shape = lay["lut"][table]
     n_rows, n_mu = shape[0], lay["lut"]["mix_n_mu"]
     lookup_sub = specular_lookup(lay, table, len(from_levels))
-    free = free_switch(g, rough, lay) if from_levels else None  # rung 5 only
-    extra = {} if free is None else {"Lights Free": free}
     gates = [None] * len(from_levels)
     t_row = g.math("MULTIPLY", rough, float(n_rows - 1))
     r0 = g.math("MINIMUM", g.math("FLOOR", t_row), float(n_rows - 2))
     frac = g.math("SUBTRACT", t_row, r0)
     rows = []
     for dr in (0.0, 1.0):
-        y = g.math("DIVIDE", g.math("ADD", r0, dr), float(n_rows - 1))
+        y = g.math("DIVIDE", g.math("ADD", r0, dr), float(n_rows - 1))  # the row's roughness
         taps = channel.table_taps(g, mu, y, shape, count_x=n_mu, width=shape[1])
         share = frac if dr else g.math("SUBTRACT", 1.0, frac)
+        free = free_switch(g, y, lay) if from_levels else None  # rung 5 only
+        extra = {} if free is None else {"Lights Free": free}
         total = None
         for k in range(shape[1] // n_mu):  # the table's lookups per row (lookup_mix.K)
             one = g.group(

@@ -123,10 +123,11 @@ def test_a_scheduled_light_stays_in_the_levels_below_its_from_level():
         assert np.all(ratio > 0.97) if lev < 2 else np.all(ratio < 0.9), (lev, ratio)
 
 
-def test_rough_pixels_get_light_free_copies_of_the_levels_they_read():
-    """EnvConfig.lights_free_rough: the levels a pixel >= it reads (lookup_mix.free_first_level
-    on) that keep a light get a copy with every light out, the same as a bake that takes every
-    light out of every level; the levels as scheduled are unchanged; write/load keep them."""
+def test_rough_rows_get_light_free_copies_of_the_levels_they_read():
+    """EnvConfig.lights_free_rough: the levels that the table rows >= it read
+    (lookup_mix.free_first_level on) and that keep a light get a copy with every light out, the
+    same as a bake that takes every light out of every level; the levels as scheduled are
+    unchanged; write/load keep them."""
     from addon.core import lookup_mix
 
     env = _sun_and_disc_env()
@@ -157,10 +158,10 @@ def test_rough_pixels_get_light_free_copies_of_the_levels_they_read():
             np.testing.assert_allclose(f, g, rtol=1e-3)  # EXR half/float storage
 
 
-def test_free_pixels_never_read_below_the_first_copied_level():
-    """Every lookup of the shipped residual table, for every pixel roughness >= free_rough,
-    reads levels >= free_first_level on the default levels (else a free pixel would read a
-    level that still holds a light whose gate is open)."""
+def test_free_rows_never_read_below_the_first_copied_level():
+    """Every lookup of the shipped residual table's rows >= free_rough, for every pixel
+    roughness that reads them, reads levels >= free_first_level on the default levels (else a
+    free row would read a level that still holds a light whose gate it opens)."""
     from addon.core import lookup_mix
     from addon.core.env import prefilter
 
@@ -168,16 +169,21 @@ def test_free_pixels_never_read_below_the_first_copied_level():
     free_rough = bake.EnvConfig().lights_free_rough
     levels = list(prefilter.DEFAULT_ROUGH)
     first = lookup_mix.free_first_level(levels, free_rough, table)
-    rough = np.linspace(free_rough, 1.0, 400)
+    rough = np.linspace(0.0, 1.0, 1001)
     i0, f = lookup_mix.rows_at(table, rough)
     keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    row_rough = np.asarray(table["rough"])
+    checked = 0
     for dr, share in ((0, 1.0 - f), (1, f)):
         row = i0 + dr
         for k in range(keys.shape[1]):
             read = (w[row, :, k].max(axis=1) > 0) & (share > 0)
+            read &= lookup_mix.is_free(row_rough[row], free_rough)
             x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)[read]
             c = np.interp(x, levels, np.arange(len(levels)))
             assert np.all(np.floor(c + 1e-9) >= first), (k, x.min())
+            checked += x.size
+    assert checked > 0
 
 
 def test_light_gates_are_the_lookups_level_shares():

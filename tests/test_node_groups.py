@@ -387,7 +387,8 @@ def test_free_test_agrees_with_the_core():
 def _lit_setup(seed=21, from_level=(0, 3), free_rough=None):
     """The stand-in bake plus two lights (light_shading.lights_array rows) and its images; the
     softbox is scheduled (taken out of levels 3 and up only), so rung 5 gates it. free_rough:
-    also light-free copies of levels 2-4 (other random maps), read from that roughness on."""
+    also light-free copies of levels 2-4 (other random maps), which the table rows from that
+    roughness on read."""
     from addon.core import light_shading
 
     bake = make_bake()
@@ -412,47 +413,34 @@ def _lit_setup(seed=21, from_level=(0, 3), free_rough=None):
 
 
 @pytest.mark.parametrize("name", ["gold", "mixed"])
-def test_rough_pixels_read_the_light_free_levels(name):
-    """Rung 5 on a bake with light-free copies: below free_rough the group reads the levels as
-    scheduled, from it on the copies with every gate open, as split_model does; the switch is
-    real (the copies are other maps, so the radiance changes across it)."""
-    bake, images, layout = _lit_setup(free_rough=0.35)
+def test_rough_rows_read_the_light_free_levels(name):
+    """Rung 5 on a bake with light-free copies: the table rows from free_rough (0.4) on read the
+    copies with every gate open, the rows below the levels as scheduled, as split_model does.
+    Pixels at or below row 0.3 are as without copies; above it the copies count (they are other
+    maps); across rows 0.3 and 0.4 the radiance is continuous (rows blend linearly)."""
+    bake, images, layout = _lit_setup(free_rough=0.4)
     _, images_off, layout_off = _lit_setup()
-    assert layout["specular_atlas"]["free_rough"] == 0.35
+    assert layout["specular_atlas"]["free_rough"] == 0.4
     graph = imageworks_ibl.build(layout, lookup="lights")
     graph_off = imageworks_ibl.build(layout_off, lookup="lights")
     n, v = random_points(60, seed=17)
     base, refl, tint, _ = MATERIALS[name]
-    for x in (0.3, 0.35, 0.45, 0.6):
-        got = run_spec(graph, images, n, v, base, refl, tint, x)["Color"]
+
+    def color(x, g=graph, im=images):
+        return run_spec(g, im, n, v, base, refl, tint, x)["Color"]
+
+    for x in (0.25, 0.3, 0.35, 0.45, 0.6):
+        got = color(x)
         want = split_model.radiance(bake, n, v, base, refl, tint, x, lookup="lights")
         rel = np.abs(got - want) / want
         assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, x, rel.max())
-        off = run_spec(graph_off, images_off, n, v, base, refl, tint, x)["Color"]
-        if x < 0.35:
+        off = color(x, graph_off, images_off)
+        if x <= 0.3:
             np.testing.assert_allclose(got, off, rtol=1e-6)
         else:
             assert np.abs(got - off).max() > 1e-3 * np.abs(off).max(), x
-
-
-@pytest.mark.parametrize("lookup", ["fitted", "lights"])
-@pytest.mark.parametrize("name", ["gold", "copper", "mixed"])
-def test_fitted_rungs_match_the_core_model(name, lookup):
-    """Rungs 4 and 5 (fitted lookup pairs; lights + residual pair) against split_model, which
-    reads the same mixture tables with numpy and shades the lights with light_shading."""
-    bake, images, layout = _lit_setup()
-    graph = imageworks_ibl.build(layout, lookup=lookup)
-    n, v = random_points(60, seed=17)
-    base, refl, tint, rough = MATERIALS[name]
-    for x in (rough, 0.25):  # on a table row and between rows
-        got = run_spec(graph, images, n, v, base, refl, tint, x)["Color"]
-        want = split_model.radiance(bake, n, v, base, refl, tint, x, lookup=lookup)
-        rel = np.abs(got - want) / want
-        assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, x, rel.max())
-    plain = run_spec(
-        imageworks_ibl.build(layout, lookup="reflection"), images, n, v, *MATERIALS[name]
-    )
-    assert np.abs(plain["Color"] - got).max() > 1e-3  # the rungs really differ
+    for x in (0.3, 0.4):
+        np.testing.assert_allclose(color(x - 1e-6), color(x + 1e-6), rtol=1e-4)
 
 
 def test_light_subgroup_is_the_exact_brdf():

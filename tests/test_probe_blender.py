@@ -112,8 +112,9 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
 
 def lit_bake(free=False):
     """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5.
-    free: also light-free copies of levels 1-3 (other smooth maps), read from rough 0.35 on
-    (PARAMS' 0.37 reads them, with every gate open)."""
+    free: also light-free copies of levels 1-3 (other smooth maps), which the table rows from
+    rough 0.4 on read with every gate open (PARAMS' 0.37 blends row 0.3, as scheduled, and row
+    0.4, light-free)."""
     from addon.core import light_shading
     from addon.core.env.equirect import directions
 
@@ -134,7 +135,7 @@ def lit_bake(free=False):
             b.specular_free[i] = np.stack([val, 1.1 * val, 0.9 - 0.1 * d[..., 0]], -1).astype(
                 np.float32
             )
-        b.lights_free_rough = 0.35
+        b.lights_free_rough = 0.4
     return b
 
 

@@ -191,16 +191,19 @@ def test_node_arrays_match_the_node_images_and_store_no_q_without_diffuse():
 
 
 def test_light_free_levels_are_baked_only_for_scenes_with_rough_pixels():
-    """EnvConfig.lights_free_rough serves pixels of rough >= it (rung 5): a scene whose
-    materials all stay below it bakes no copies; one that reaches it (or no material: the full
-    bake) keeps the option; a material that later crosses it on a rung-5 bake is reported."""
+    """EnvConfig.lights_free_rough: rung 5's table rows from it on read light-free levels, and
+    pixels above the row before (0.3) read such rows. A scene whose materials all stay at or
+    below that bakes no copies; one above it (or no material: the full bake) keeps the option;
+    a material that later crosses it on a rung-5 bake is reported."""
     free = sn.DEFAULT.lights_free_rough
-    smooth = sn.plan_bake([M("gold", roughness=free - 0.1, **GOLD)])
-    rough = sn.plan_bake([M("gold", roughness=free, **GOLD)])
+    above = sn.free_pixels_above(free)
+    assert above == pytest.approx(free - 0.1)  # the table's rows are 0.1 apart
+    smooth = sn.plan_bake([M("gold", roughness=above, **GOLD)])
+    rough = sn.plan_bake([M("gold", roughness=above + 0.01, **GOLD)])
     assert smooth.config().lights_free_rough is None
     assert rough.config().lights_free_rough == free
     assert sn.plan_bake([]).config().lights_free_rough == free
-    changed = [M("gold", roughness=free + 0.01, **GOLD)]
+    changed = [M("gold", roughness=above + 0.02, **GOLD)]
     msgs = sn.uncovered(smooth, changed, lights=True)
     assert any("light-free" in m for m in msgs), msgs
     assert not any("light-free" in m for m in sn.uncovered(smooth, changed))  # other rungs

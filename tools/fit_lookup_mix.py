@@ -87,9 +87,12 @@ class Scene:
         if which == "full":
             full = self.full
             return lambda x, d: split_model.level_mix(full.specular, full.specular_rough, x, d)
-        return residual_mix(
-            self.lit, self.each_light(rough) / self.e(rough)[None, :, None], rough=rough
-        )
+        # A fit case is one table row: a row >= lights_free_rough reads the light-free levels.
+        free = bool(lookup_mix.is_free(rough, split_model.free_rough_of(self.lit)))
+        return residual_mix(self.lit, self.each(rough), free=free)
+
+    def each(self, rough):
+        return self.each_light(rough) / self.e(rough)[None, :, None]
 
     def ref(self, rough):
         if rough not in self._ref:
@@ -123,10 +126,9 @@ class Scene:
         fit = e * lookup_mix.predict(
             self.mix("full"), self.normals, self.refl, self.mu, rough, tables["full"]
         )
-        res = self.mix("residual", rough)
-        res_plain = e * res(rough_p, self.refl)
-        res_fit = e * lookup_mix.predict(
-            res, self.normals, self.refl, self.mu, rough, tables["residual"]
+        res_plain = e * residual_mix(self.lit, self.each(rough))(rough_p, self.refl)
+        res_fit = e * residual_predict(
+            self.lit, self.each(rough), self.normals, self.refl, self.mu, rough, tables["residual"]
         )
         return {
             "plain": self.metrics(plain, rough),
@@ -136,17 +138,16 @@ class Scene:
         }
 
 
-def residual_mix(bake, each, rough=None):
+def residual_mix(bake, each, free=False):
     """level_mix(x, d) of a bake with lights plus, per lookup, the lights its levels leave out:
     each (L, P, 3) is every light's exact single scatter over E, weighted by the lookup's share
     of levels without it (lookup_mix.level_share), so a lookup column carries its own share.
-    A pixel roughness `rough` >= the bake's lights_free_rough reads the light-free levels with
-    every light out (split_model.free_levels), as the node group does."""
+    free: the light-free levels with every light out (split_model.free_levels), what the table
+    rows of roughness >= the bake's lights_free_rough read, as in the node group."""
     from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
     levels_read = bake.specular
-    if rough is not None and getattr(bake, "specular_free", None) is not None:
-        if lookup_mix.is_free(rough, bake.lights_free_rough):
-            levels_read, from_level = split_model.free_levels(bake), np.zeros_like(from_level)
+    if free:
+        levels_read, from_level = split_model.free_levels(bake), np.zeros_like(from_level)
 
     def mixed(x, d):
         share = lookup_mix.level_share(x, bake.specular_rough, from_level)  # (P, L)
@@ -154,6 +155,15 @@ def residual_mix(bake, each, rough=None):
         return levels + np.einsum("pl,lpc->pc", share, each)
 
     return mixed
+
+
+def residual_predict(bake, each, normals, refl, mu, rough, table):
+    """lookup_mix.predict of rung 5's residual mixture: the rows of roughness >= the bake's
+    lights_free_rough read the light-free levels (residual_mix free=True)."""
+    free_rough = split_model.free_rough_of(bake)
+    free = residual_mix(bake, each, free=True) if free_rough is not None else None
+    mixed = residual_mix(bake, each)
+    return lookup_mix.predict(mixed, normals, refl, mu, rough, table, free, free_rough)
 
 
 def figures(a, b, interior):

@@ -45,7 +45,7 @@ from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
-from tools.fit_lookup_mix import figures, lights_config, residual_mix  # noqa: E402
+from tools.fit_lookup_mix import figures, lights_config, residual_predict  # noqa: E402
 from tools.sun_case import sun_env  # noqa: E402
 
 F1 = np.ones(3)
@@ -120,8 +120,8 @@ def rung5(bake, normals, mu, rough, disc=False):
         beta = np.clip((max(rough * rough, 1e-4) / np.maximum(rho, 1e-9) - lo) / (hi - lo), 0, 1)
         beta = (beta * beta * (3.0 - 2.0 * beta))[:, None, None]
         each = beta * each + (1.0 - beta) * disc_lights(lights, normals, mu, rough)
-    mixed = residual_mix(bake, each, rough=rough)
-    return e[:, None] * lookup_mix.predict(mixed, normals, refl, mu, rough, _residual_table())
+    table = _residual_table()
+    return e[:, None] * residual_predict(bake, each, normals, refl, mu, rough, table)
 
 
 def main():

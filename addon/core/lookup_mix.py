@@ -98,42 +98,60 @@ def rows_at(table, rough):
     return i0, t - i0
 
 
-def _mixture(table, mu, rough, sample):
-    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik, clamp(s_ik rough))."""
+def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
+    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik, clamp(s_ik rough)).
+    A row whose roughness is >= free_rough (is_free) samples with free_sample instead (rung 5
+    on a bake with light-free levels); None: every row with `sample`."""
     rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
     keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    row_rough = np.asarray(table["rough"], np.float64)
     i0, f = rows_at(table, rough)
     hm = hat(mu, table["mu"])  # (P, M)
     out = 0.0
     for dr, share in ((0, 1.0 - f), (1, f)):
         row = i0 + dr
+        free = None if free_sample is None else is_free(row_rough[row], free_rough)
         for k in range(keys.shape[1]):
             wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
             if not np.any(wk != 0.0):
                 continue
             x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)
-            out = out + wk[:, None] * sample(keys[row, k, 0], x)
+            val = sample(keys[row, k, 0], x)
+            if free is not None and np.any(free):
+                val = np.where(free[:, None], free_sample(keys[row, k, 0], x), val)
+            out = out + wk[:, None] * val
     return out
 
 
-def predict(level_mix, normals, refl, mu, rough, table):
+def predict(level_mix, normals, refl, mu, rough, table, free_mix=None, free_rough=None):
     """(1 - f) M_i0 + f M_i0+1: the mixtures of the two rows around each pixel's roughness,
     M_i = sum_k w_ik(mu) P(d_ik; clamp(s_ik rough)), blended linearly in rough (each row's
     lookups keep their own directions and widths: interpolating t and s between rows that
     chose different lookups would make lookups nobody fitted). (P, 3).
-    level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels."""
-    out = _mixture(table, mu, rough, lambda t, x: level_mix(x, lerp_dirs(normals, refl, t)))
+    level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels; free_mix the
+    light-free levels, which rows of roughness >= free_rough read (rung 5, is_free)."""
+
+    def sample_of(mix):
+        return lambda t, x: mix(x, lerp_dirs(normals, refl, t))
+
+    free = None if free_mix is None else sample_of(free_mix)
+    out = _mixture(table, mu, rough, sample_of(level_mix), free, free_rough)
     return out if np.ndim(out) else np.zeros(np.shape(normals))
 
 
-def light_gates(table, mu, rough, level_rough, from_level):
+def light_gates(table, mu, rough, level_rough, from_level, free_rough=None):
     """(P, L) gates g_j of scheduled lights (light_shading): the share of the mixture's level
     weights on levels >= from_level[j]. A lookup at roughness x reads levels floor(c), floor(c)
     + 1 with weights 1 - fract(c), fract(c), c = the level coordinate of x on level_rough (the
     baked levels' roughness, linear between them, clamped), so its share is
-    clamp(c - m_j + 1, 0, 1)."""
-    out = _mixture(table, mu, rough, lambda t, x: level_share(x, level_rough, from_level))
-    return out if np.ndim(out) else np.zeros((np.size(mu), np.size(from_level)))
+    clamp(c - m_j + 1, 0, 1). Rows of roughness >= free_rough read light-free levels: share 1
+    for every light (None: no such rows)."""
+    m = np.size(from_level)
+    free = None if free_rough is None else (lambda t, x: np.ones((np.size(x), m)))
+    out = _mixture(
+        table, mu, rough, lambda t, x: level_share(x, level_rough, from_level), free, free_rough
+    )
+    return out if np.ndim(out) else np.zeros((np.size(mu), m))
 
 
 def level_share(x, level_rough, from_level):
@@ -146,27 +164,31 @@ def level_share(x, level_rough, from_level):
 
 
 def free_lowest_read(table, free_rough):
-    """The lowest roughness clamp(s rough) that a lookup of `table` reads for a pixel of
-    roughness >= free_rough: a row i is read by pixels in (rough_{i-1}, rough_{i+1}), so its
-    lookups' widths s count from max(free_rough, rough_{i-1}) (lookups with weight 0 are not
-    read)."""
+    """The lowest roughness clamp(s rough) that a lookup of a row of `table` whose roughness is
+    >= free_rough reads: row i is read by pixels in (rough_{i-1}, rough_{i+1}), so its
+    lookups' widths s count from rough_{i-1} (lookups with weight 0 are not read)."""
     nodes = np.asarray(table["rough"], np.float64)
     keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
     used = w.max(axis=1) > 0  # (rows, K)
     lowest = 1.0
-    for i in range(nodes.size):
-        hi = nodes[min(i + 1, nodes.size - 1)]
-        if hi < free_rough:
-            continue
-        lo = max(float(free_rough), float(nodes[max(i - 1, 0)]))
+    for i in np.nonzero(is_free(nodes, free_rough))[0]:
+        lo = float(nodes[max(i - 1, 0)])
         for k in np.nonzero(used[i])[0]:
             lowest = min(lowest, float(np.clip(keys[i, k, 1] * lo, 0.0, 1.0)))
     return lowest
 
 
+def free_pixels_above(table, free_rough):
+    """Pixels of roughness above this read a row >= free_rough (with a weight that goes to 0 at
+    it): the roughness of the row before the first such row (1.0: none)."""
+    nodes = np.asarray(table["rough"], np.float64)
+    rows = np.nonzero(is_free(nodes, free_rough))[0]
+    return 1.0 if rows.size == 0 else float(nodes[max(rows[0] - 1, 0)])
+
+
 def free_first_level(level_rough, free_rough, table):
-    """The first level a pixel of roughness >= free_rough reads through `table`'s lookups (at
-    roughness x a lookup reads levels floor(c(x)) and floor(c(x)) + 1, light_gates). The
+    """The first level that the rows of roughness >= free_rough read through `table`'s lookups
+    (at roughness x a lookup reads levels floor(c(x)) and floor(c(x)) + 1, light_gates). The
     bake's light-free copies start there (env/bake.EnvConfig.lights_free_rough)."""
     nodes = np.asarray(level_rough, np.float64)
     x = free_lowest_read(table, free_rough)
@@ -175,9 +197,9 @@ def free_first_level(level_rough, free_rough, table):
 
 
 def is_free(rough, free_rough):
-    """Pixels whose every light is shaded exactly and whose lookups read the light-free levels
-    (rough >= free_rough; None: none). The node group's test is rough > free_rough - FREE_EPS
-    in float32, so both agree at free_rough itself."""
+    """Table rows (by their roughness) whose lookups read the light-free levels and open every
+    light's gate (rough >= free_rough; None: none). The node group's test is rough >
+    free_rough - FREE_EPS in float32, so both agree at free_rough itself."""
     rough = np.asarray(rough, np.float64)
     if free_rough is None:
         return np.zeros(rough.shape, bool)

@@ -129,9 +129,9 @@ class BakePlan:
         """The EnvConfig that bakes exactly this plan (other settings from `base`)."""
         n_spec = len(prefilter.level_roughness(base.specular_levels))
         keep = None if self.specular_keep == tuple(range(n_spec)) else self.specular_keep
-        # Light-free copies (rung 5) serve pixels of rough >= lights_free_rough only.
+        # Light-free copies (rung 5) serve only pixels that read a table row >= them.
         free = base.lights_free_rough
-        if free is not None and self.materials and self.rough_range[1] < free:
+        if free is not None and self.materials and self.rough_range[1] <= free_pixels_above(free):
             free = None
         return dataclasses.replace(
             base,
@@ -204,6 +204,13 @@ def _range(values):
 
 #: The node group's default rung (node_groups/imageworks_ibl.DEFAULT_LOOKUP; a test checks).
 DEFAULT_LOOKUP = "lights"
+
+
+def free_pixels_above(free_rough):
+    """Pixels of roughness above this read rung 5's light-free levels (lookup_mix)."""
+    from . import lookup_mix
+
+    return lookup_mix.free_pixels_above(lookup_mix.load()["residual"], free_rough)
 
 
 def lookup_widths(lookup=DEFAULT_LOOKUP):
@@ -301,12 +308,13 @@ def uncovered(baked, materials, base=DEFAULT, lights=False):
             "rebake the world"
         )
     free = base.lights_free_rough
-    if lights and free is not None and hi >= free and baked.rough_range[1] < free:
-        rough_ones = [m for m in mats if _range([m.roughness])[1] >= free]
+    above = free_pixels_above(free) if free is not None else 1.0
+    if lights and hi > above >= baked.rough_range[1]:
+        rough_ones = [m for m in mats if _range([m.roughness])[1] > above]
         out.append(
             f"roughness {hi:.3g} used ({_names(rough_ones)}), the bake was planned for "
-            f"<= {baked.rough_range[1]:.3g} and has no light-free levels for rough >= "
-            f"{free:g} (rung 5): rebake the world"
+            f"<= {baked.rough_range[1]:.3g} and has no light-free levels for rough > "
+            f"{above:g} (rung 5): rebake the world"
         )
     diff = [m for m in mats if diffuse_channels(m)]
     if diff and not baked.needs_diffuse:

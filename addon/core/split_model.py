@@ -41,6 +41,14 @@ def free_levels(bake):
     return [s if f is None else f for s, f in zip(bake.specular, free, strict=True)]
 
 
+def free_rough_of(bake):
+    """The roughness from which rung 5's table rows read the bake's light-free levels, or None
+    (no copies: env/bake.EnvBake.specular_free)."""
+    if getattr(bake, "specular_free", None) is None:
+        return None
+    return getattr(bake, "lights_free_rough", None)
+
+
 def env_terms(bake, n, refl_dir, rough, r):
     """(P(R), M(n), Q(n)) per point: (P, 3) each; r (P, 3) picks Q per colour channel."""
     p = level_mix(bake.specular, bake.specular_rough, rough, refl_dir)
@@ -109,6 +117,7 @@ def radiance(
     if lookup in ("fitted", "lights"):
         tables = mix_tables or lookup_mix.load()
         table = tables["full" if lookup == "fitted" else "residual"]
+        free_rough = free_rough_of(bake) if lookup == "lights" else None
         p = lookup_mix.predict(
             lambda x, d: level_mix(bake.specular, bake.specular_rough, x, d),
             n,
@@ -116,35 +125,18 @@ def radiance(
             mu,
             rough,
             table,
+            free_mix=lambda x, d: level_mix(free_levels(bake), bake.specular_rough, x, d),
+            free_rough=free_rough,
         )
-    free = np.zeros(npts, bool)
+    out = p * parts["E_F"] + (1.0 - e) * parts["F_ms"] * m
     if lookup == "lights":
         if getattr(bake, "lights", None) is None:
             raise ValueError("lookup 'lights' needs a bake with extracted lights")
-        # Pixels >= the bake's lights_free_rough read the light-free levels with every light
-        # shaded exactly (env/bake.EnvConfig.lights_free_rough).
-        if getattr(bake, "specular_free", None) is not None:
-            free = lookup_mix.is_free(rough, bake.lights_free_rough)
-        if np.any(free):
-            p_free = lookup_mix.predict(
-                lambda x, d: level_mix(free_levels(bake), bake.specular_rough, x, d),
-                n,
-                refl_dir,
-                mu,
-                rough,
-                table,
-            )
-            p = np.where(free[:, None], p_free, p)
-    out = p * parts["E_F"] + (1.0 - e) * parts["F_ms"] * m
-    if lookup == "lights":
         arr = light_shading.as_array(bake.lights)
-        from_level = arr[:, light_shading.FROM_LEVEL]
-        gates = lookup_mix.light_gates(table, mu, rough, bake.specular_rough, from_level)
-        if np.any(free):
-            every = lookup_mix.light_gates(
-                table, mu, rough, bake.specular_rough, np.zeros_like(from_level)
-            )
-            gates = np.where(free[:, None], every, gates)
+        free_rough = free_rough_of(bake)
+        gates = lookup_mix.light_gates(
+            table, mu, rough, bake.specular_rough, arr[:, light_shading.FROM_LEVEL], free_rough
+        )
         out += light_shading.shade(arr, n, v, rough, r, g, gates=gates)
     if variant == "improved":
         out += rho * (1.0 - g) * (1.0 - parts["D0"]) * q

@@ -90,14 +90,13 @@ class EnvConfig:
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
     #: against 6.0% in the levels; docs/beyond_split_sum.md "Sharp lobes").
     lights_compact_ratio: float = 0.75
-    #: Pixel roughness from which every light is shaded exactly and the lookups read light-free
-    #: copies of the levels (EnvBake.specular_free; None: off). The schedule above serves a
+    #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
+    #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
     #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
-    #: wide lights, so it reads copies with all lights out from here on (tools/
-    #: fit_lookup_mix.py --eval-only, single scatter, rung 5: all lights out of every level is
-    #: as good or better at rough >= 0.35 on the 8 bundled HDRIs and worse at 0.3 on forest;
-    #: docs/beyond_split_sum.md "Light-free levels for rough pixels").
-    lights_free_rough: float | None = 0.35
+    #: wide lights. Per table row, so pixels between rows 0.3 and 0.4 blend both and the
+    #: radiance stays continuous (tools/fit_lookup_mix.py --eval-only; docs/beyond_split_sum.md
+    #: "Light-free levels for rough pixels").
+    lights_free_rough: float | None = 0.4
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
