@@ -170,3 +170,28 @@ def test_bright_split_edge_cases():
     assert all_.count == 16  # _env's sun (200) is now below 64 x the raised mean
     z = np.abs(few.directions[:, 2])
     assert z.max() <= np.sort(np.abs(all_.directions[:, 2]))[5] + 1e-12
+
+
+def test_bake_env_command_bakes_lights_and_light_free_copies(tmp_path, capsys):
+    """`bake-env --lights N` bakes rung 5's environment: lights in the manifest and, unless
+    --lights-free-rough off, the light-free copies; a bad value is a clear error (exit 2)."""
+    from addon.cli import main as cli_main
+    from addon.core import exr
+
+    env = _env(h=64)
+    env[20:24, 40:48] = 300.0  # a wide bright patch: a light kept in the sharp levels
+    src = str(tmp_path / "env.exr")
+    exr.write_exr(src, env)
+    kinds = {}
+    for free in ("0.4", "off"):
+        out = str(tmp_path / f"out_{free}")
+        args = ["bake-env", "--hdri", src, "--out", out, "--lights", "2"]
+        assert cli_main([*args, "--lights-free-rough", free]) == 0
+        back = bake.EnvBake.load(out)
+        assert back.lights is not None
+        kinds[free] = back.specular_free is not None
+    assert kinds == {"0.4": True, "off": False}
+    capsys.readouterr()
+    bad = ["bake-env", "--hdri", src, "--out", str(tmp_path / "x"), "--lights", "-1"]
+    assert cli_main(bad) == 2
+    assert "--lights" in capsys.readouterr().err

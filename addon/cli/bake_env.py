@@ -23,13 +23,30 @@ def add_arguments(p):
         default=bake.EnvConfig.max_width,
         help="cap on the level-0 width, a power of two (default %(default)s)",
     )
+    p.add_argument(
+        "--lights",
+        type=int,
+        default=0,
+        help="extract up to N lights (rung 5's bake; default 0: none)",
+    )
+    p.add_argument(
+        "--lights-free-rough",
+        default=str(bake.EnvConfig.lights_free_rough),
+        help="table rows from this roughness read light-free copies of the levels (with "
+        "--lights; 'off': no copies; default %(default)s)",
+    )
     p.add_argument("--json", action="store_true", help="print the manifest as JSON")
 
 
 def run(args):
     if args.max_width < 16:
         raise ValueError("--max-width must be at least 16")
-    cfg = bake.EnvConfig(max_width=args.max_width)
+    if args.lights < 0:
+        raise ValueError("--lights must be >= 0")
+    free = None if args.lights_free_rough == "off" else float(args.lights_free_rough)
+    if free is not None and not 0.0 <= free <= 1.0:
+        raise ValueError("--lights-free-rough must be in [0, 1] or 'off'")
+    cfg = bake.EnvConfig(max_width=args.max_width, lights_max=args.lights, lights_free_rough=free)
     progress(f"loading {args.hdri}")
     t0 = time.perf_counter()
     result = bake.bake_environment(args.hdri, cfg, progress=progress)
