@@ -34,8 +34,8 @@ LUT_SHAPES = {
     "D0": (32, 1024),
     "D0_n_mu": 32,
     "D0_n_r": 32,
-    "mix_full": (11, 36),
-    "mix_residual": (11, 36),
+    "mix_full": (11, 54),
+    "mix_residual": (11, 54),
     "mix_n_mu": 9,
 }
 

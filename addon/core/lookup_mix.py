@@ -1,7 +1,7 @@
 """Fitted mixtures of prefiltered lookups (issue 4, rungs 4 and 5): the table and its model.
 
 The split sum reads one prefiltered level along R. The exact single-scatter lobe leans towards
-the normal and stretches at grazing angles; a mixture of K = 4 lookups on the n..R arc follows
+the normal and stretches at grazing angles; a mixture of K = 6 lookups on the n..R arc follows
 it far better (../shared/docs/BEYOND_SPLIT_SUM.md: a broad lookup near n plus a narrow one near
 R; a third and a fourth lookup, chosen as below, each measured less error again on held-out
 HDRIs: docs/beyond_split_sum.md "How each step got there"):
@@ -40,7 +40,7 @@ from .bases.lsq import nnls_gram
 
 ROUGH_NODES = tuple(i / 10 for i in range(11))
 MU_NODES = tuple(j / 8 for j in range(9))
-K = 4
+K = 6
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
 FILE = "lookup_mix.json"
