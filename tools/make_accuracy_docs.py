@@ -231,7 +231,7 @@ def main(argv=None):
         "diffuse terms): what any table-based implementation of the method leaves at best with",
         "the lookup along R. Eevee columns, one per rung of issue 4's quality ladder",
         "(`node_groups/imageworks_ibl.LOOKUPS`; `probe --lookup`): rung 1 (`reflection`, the",
-        "talk), rung 2 (`dominant`), rung 4 (`fitted`: four lookups per table row fitted",
+        "talk), rung 2 (`dominant`), rung 4 (`fitted`: six lookups per table row fitted",
         "offline, `addon/core/lookup_mix.py`) and rung 5 (`lights`: up to 4 bright regions",
         "extracted by the bake and shaded with the exact BRDF, each gated by roughness, plus",
         "the residual's fitted lookups; docs/beyond_split_sum.md); the default",

@@ -42,7 +42,7 @@ def ensure_tree(idblock):
 
 
 #: Rungs whose group does not fit Cycles' SVM stack on any version ("out of SVM stack space",
-#: renders black; bpy 5.0.1, tests/test_probe_blender.py): rung 4 with its four lookups per
+#: renders black; bpy 5.0.1, tests/test_probe_blender.py): rung 4 with its six lookups per
 #: row and rung 5 with its lights and their gates.
 OSL_LOOKUPS = ("fitted", "lights")
 

@@ -112,7 +112,7 @@ def configure_render(scene, size, engine, samples=1, lookup=None):
         c.pixel_filter_type = "BOX"
         c.filter_width = 0.01
         # SVM (the default, also on GPU): rungs 1-2 fit its 255-float stack since Q is packed
-        # by colour channel (docs/node_group.md). Rungs 4 and 5 (four lookups per row; the
+        # by colour channel (docs/node_group.md). Rungs 4 and 5 (six lookups per row; the
         # lights and their gates) do not, nor does any rung with 4.2's SVM compiler: those
         # take OSL (compat.OSL_LOOKUPS).
         c.shading_system = compat.cycles_shading_system_for_group(lookup)

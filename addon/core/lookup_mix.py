@@ -3,7 +3,7 @@
 The split sum reads one prefiltered level along R. The exact single-scatter lobe leans towards
 the normal and stretches at grazing angles; a mixture of K = 6 lookups on the n..R arc follows
 it far better (../shared/docs/BEYOND_SPLIT_SUM.md: a broad lookup near n plus a narrow one near
-R; a third and a fourth lookup, chosen as below, each measured less error again on held-out
+R; a third to a sixth lookup, chosen as below, each measured less error again on held-out
 HDRIs: docs/beyond_split_sum.md "How each step got there"):
 
     L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
