@@ -156,11 +156,11 @@ def _specular_atlas(g, rough, refl_dir, lay, t=None, free=None):
     frac = g.math("SUBTRACT", t, l0)
     uv = g.group(equirect_taps.build_uv(), Direction=refl_dir)
     cols = []
+    rows = 2 if "free_rough" in atlas else 1  # the directory's rows (free copies: 2)
+    v = 0.5 / rows if free is None else g.math("MULTIPLY_ADD", free, 0.5, 0.25)
     for dl in (0.0, 1.0):
         lev = g.math("MINIMUM", g.math("ADD", l0, dl), float(count - 1))
         u = g.math("DIVIDE", g.math("ADD", lev, 0.5), float(count))
-        rows = 2 if "free_rough" in atlas else 1
-        v = 0.5 / rows if free is None else g.math("MULTIPLY_ADD", free, 0.5, 0.25)
         tile, height = g.image("env:spec_dir", g.combine_xyz(u, v), label="level tile")
         x0, y0, width = g.separate_color(tile)
         taps = g.group(

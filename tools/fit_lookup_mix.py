@@ -69,9 +69,6 @@ class Scene:
         self._ref = {}
         self._each = {}
 
-    def from_level(self):
-        return self.lights[:, light_shading.FROM_LEVEL]
-
     def each_light(self, rough):
         """(L, P, 3) every light's exact single scatter (F = 1) at the pixels' roughness."""
         if rough not in self._each:

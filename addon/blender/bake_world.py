@@ -352,14 +352,19 @@ def _layout_of(world, env):
     return None
 
 
+def _world_layout(world):
+    """The layout of the world's current bake (_layout_of), or None when it has no bake."""
+    env = baked_images(world)
+    return _layout_of(world, env) if env else None
+
+
 def baked_plan(world):
     """The BakePlan of the world's current bake, or None (no bake, or a linked world: then the
     images' layout tells whether Q was baked, and a plan without Q stands for it)."""
     settings = _settings(world)
     if settings is not None and settings.plan_json:
         return scene_needs.BakePlan.from_json(json.loads(settings.plan_json))
-    env = baked_images(world)
-    layout = _layout_of(world, env) if env else None
+    layout = _world_layout(world)
     if layout is None:
         return None
     if "diffuse" in specs.layout_terms(layout):
@@ -375,25 +380,23 @@ def bake_coverage(scene, world=None, materials=None):
     world = scene.world if world is None else world
     if world is None:
         return []
-    out = cycles_warnings(scene, world)
+    layout = _world_layout(world)
+    out = cycles_warnings(scene, layout)
     plan = baked_plan(world)
     if plan is None:
         return out
     mats = scene_materials(scene) if materials is None else materials
-    env = baked_images(world)
-    layout = (_layout_of(world, env) if env else None) or {}
-    lights = bool(layout) and specs.group_lookup(layout) == "lights"
+    lights = layout is not None and specs.group_lookup(layout) == "lights"
     return out + scene_needs.uncovered(plan, mats, lights=lights)
 
 
-def cycles_warnings(scene, world):
-    """A message when the scene renders with Cycles' SVM and the world's group needs OSL
-    (compat.OSL_LOOKUPS: rungs 4 and 5 overflow SVM's stack and render black). The add-on
-    does not change the user's shading system; it says so here instead."""
+def cycles_warnings(scene, layout):
+    """A message when the scene renders with Cycles' SVM and the world's group (for its bake's
+    `layout`, None: no bake) needs OSL (compat.OSL_LOOKUPS: rungs 4 and 5 overflow SVM's stack
+    and render black). The add-on does not change the user's shading system; it says so here
+    instead."""
     if getattr(scene.render, "engine", "") != "CYCLES":
         return []
-    env = baked_images(world)
-    layout = _layout_of(world, env) if env else None
     if layout is None:
         return []
     lookup = specs.group_lookup(layout)

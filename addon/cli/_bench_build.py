@@ -18,10 +18,10 @@ REPEATS = 2
 
 
 def _images(graph, bpy):
-    keys = set()
-    for g in graph.all_groups().values():
-        keys |= {n.props["image"] for n in g.nodes if "image" in n.props}
-    return {k: bpy.data.images.new(k, 4, 4, float_buffer=True) for k in sorted(keys)}
+    """A 4 x 4 placeholder image for every image key of the graph and its sub-groups."""
+    from ._bench_nodegroup import _images as image_keys
+
+    return {k: bpy.data.images.new(k, 4, 4, float_buffer=True) for k in image_keys(graph)}
 
 
 def _changed(layout, lookup):

@@ -133,7 +133,6 @@ def radiance(
         if getattr(bake, "lights", None) is None:
             raise ValueError("lookup 'lights' needs a bake with extracted lights")
         arr = light_shading.as_array(bake.lights)
-        free_rough = free_rough_of(bake)
         gates = lookup_mix.light_gates(
             table, mu, rough, bake.specular_rough, arr[:, light_shading.FROM_LEVEL], free_rough
         )

@@ -331,7 +331,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
             share = ext.lights_energy / max(ext.total_energy, 1e-300)
             progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
     specular = [None] * len(levels)
-    specular_free = [None] * len(levels) if extracted is not None and free_idx else None
+    specular_free = [None] * len(levels) if free_idx else None
     for idx, src, src_pyr, src_bright in sources:
         targets = [(specular_free, i[1]) if isinstance(i, tuple) else (specular, i) for i in idx]
         imgs = prefilter.prefilter(
