@@ -94,6 +94,7 @@ VMATH = {
     "MULTIPLY_ADD": lambda a, b, c, s: a * b + c,
     "SCALE": lambda a, b, c, s: a * s[..., None],
     "DOT_PRODUCT": lambda a, b, c, s: _dot(a, b),
+    "CROSS_PRODUCT": lambda a, b, c, s: np.cross(a, b),
     "LENGTH": lambda a, b, c, s: np.sqrt(_dot(a, a)),
     "NORMALIZE": lambda a, b, c, s: _normalize(a),
     "ABSOLUTE": lambda a, b, c, s: np.abs(a),

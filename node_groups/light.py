@@ -1,7 +1,10 @@
 """`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
 
-    L = D(n.h; alpha') G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l), n.l > 0
-    alpha'^2 = min(alpha^2 + WIDEN sigma^2, 1)   (the light's spread sigma widens D)
+    L = D(h; alpha_x, alpha_y) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),
+    n.l > 0, D the anisotropic GGX widened by the light's spread sigma (light_shading):
+    alpha_x^2 = min(alpha^2 + WIDEN sigma^2, 1) in the plane of l and v,
+    alpha_y^2 = min(alpha^2 + WIDEN sigma^2 / max(v.h^2, VH2_MIN), 1) across it,
+    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), c = l x v, h_x^2 = 1 - n.h^2 - h_y^2
 
 D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
 x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
@@ -14,9 +17,12 @@ import math
 from ._spec import Graph
 
 NAME = ".IW Light"
-VERSION = 1
-#: = addon.core.light_shading.WIDEN and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
-WIDEN = 0.5
+VERSION = 2
+#: = addon.core.light_shading.WIDEN, VH2_MIN, CROSS2_MIN and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN
+#: (tests check).
+WIDEN = 0.375
+VH2_MIN = 0.05
+CROSS2_MIN = 1e-12
 MU_MIN = 1e-6
 ALPHA_MIN = 1e-3
 
@@ -27,6 +33,29 @@ def smith_lambda(g, mu, alpha2):
     x = g.math("MULTIPLY", alpha2, g.math("DIVIDE", g.math("SUBTRACT", 1.0, mu2), mu2))
     root = g.math("SQRT", g.math("ADD", 1.0, x))
     return g.math("DIVIDE", x, g.math("MULTIPLY", 2.0, g.math("ADD", 1.0, root)))
+
+
+def widened_ndf(g, n, v, ldir, nh, vh, a2, theta):
+    """The anisotropic widened GGX D (module docstring; light_shading.widened_ndf)."""
+    grow = g.math("MULTIPLY", g.math("MULTIPLY", theta, theta), WIDEN)
+    ax2 = g.math("MINIMUM", g.math("ADD", a2, grow), 1.0)
+    vh2 = g.math("MAXIMUM", g.math("MULTIPLY", vh, vh), VH2_MIN)
+    ay2 = g.math("MINIMUM", g.math("ADD", a2, g.math("DIVIDE", grow, vh2)), 1.0)
+    c = g.vmath("CROSS_PRODUCT", ldir, v)
+    nc = g.vmath("DOT_PRODUCT", n, c)
+    nc2 = g.math("MULTIPLY", nc, nc)
+    nh2 = g.math("MULTIPLY", nh, nh)
+    side = g.math("MAXIMUM", g.math("SUBTRACT", g.vmath("DOT_PRODUCT", c, c), nc2), CROSS2_MIN)
+    hy2 = g.math("DIVIDE", g.math("MULTIPLY", nc2, nh2), side)
+    hx2 = g.math("MAXIMUM", g.math("SUBTRACT", g.math("SUBTRACT", 1.0, nh2), hy2), 0.0)
+    q = g.math(
+        "ADD",
+        g.math("ADD", g.math("DIVIDE", hx2, ax2), g.math("DIVIDE", hy2, ay2)),
+        nh2,
+    )
+    norm = g.math("MULTIPLY", math.pi, g.math("SQRT", g.math("MULTIPLY", ax2, ay2)))
+    dist = g.math("DIVIDE", 1.0, g.math("MULTIPLY", norm, g.math("MULTIPLY", q, q)), label="D")
+    return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
 
 
 def build():
@@ -51,14 +80,7 @@ def build():
     vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
     a = g.math("MAXIMUM", alpha, ALPHA_MIN)
     a2 = g.math("MULTIPLY", a, a)
-    wide2 = g.math(
-        "MINIMUM", g.math("MULTIPLY_ADD", g.math("MULTIPLY", theta, theta), WIDEN, a2), 1.0
-    )
-    den = g.math("MULTIPLY_ADD", g.math("MULTIPLY", nh, nh), g.math("SUBTRACT", wide2, 1.0), 1.0)
-    dist = g.math(
-        "DIVIDE", wide2, g.math("MULTIPLY", math.pi, g.math("MULTIPLY", den, den)), label="D"
-    )
-    dist = g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
+    dist = widened_ndf(g, n, v, ldir, nh, vh, a2, theta)
     lam_i = smith_lambda(g, nl, a2)
     g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
     scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))

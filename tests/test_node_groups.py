@@ -467,6 +467,8 @@ def test_light_constants_agree_with_the_core():
     from node_groups import light
 
     assert light.WIDEN == light_shading.WIDEN
+    assert light.VH2_MIN == light_shading.VH2_MIN
+    assert light.CROSS2_MIN == light_shading.CROSS2_MIN
     assert light.MU_MIN == ggx.MU_MIN and light.ALPHA_MIN == ggx.ALPHA_EVAL_MIN
 
 

@@ -24,6 +24,12 @@ EEVEE_RTOL = 1.2e-3
 CYCLES_RTOL = 5e-4
 #: Cycles with rung 5's lights (see test_fitted_rungs_render_as_evaluated).
 CYCLES_LIGHTS_RTOL = 1e-3
+#: Eevee with rung 5's lights: the interpolated normal of the probe's sphere (512 x 256
+#: segments: (2 pi / 512)^2 / 8 = 1.9e-5 rad between vertices, plus float32) moves a pixel on a
+#: light's steep highlight by slope x this, slope = the relative change of the numpy
+#: evaluation per radian of normal (normal_slope). Measured: the worst pixels of the lights
+#: render change by 9.6e-4 per 1e-4 rad, the median pixel by 7.7e-5.
+NORMAL_ERR = 5e-5
 
 
 def smooth_bake():
@@ -77,6 +83,37 @@ def expected(arrays, graph, size):
     }
     out = _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)
     return out["Color"], core, inside
+
+
+def normal_slope(arrays, graph, core, step=1e-4, tries=4, seed=0):
+    """Per pixel of core, the largest relative change of the numpy evaluation per radian when
+    the normal tilts by step in one of a few seeded random tangent directions."""
+    from node_groups import _eval
+
+    normals = expected_normal(core)
+
+    def color(n):
+        v = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
+        inputs = {
+            k: (np.broadcast_to(val, n.shape) if isinstance(val, tuple) else np.full(len(n), val))
+            for k, val in PARAMS.items()
+        }
+        return _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)[
+            "Color"
+        ]
+
+    base = color(normals)
+    rng = np.random.default_rng(seed)
+    slope = np.zeros(len(normals))
+    for _ in range(tries):
+        d = rng.normal(size=normals.shape)
+        d -= np.sum(d * normals, -1)[:, None] * normals
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        tilted = normals + step * d
+        tilted /= np.linalg.norm(tilted, axis=1, keepdims=True)
+        change = np.abs(color(tilted) - base) / np.abs(base)
+        slope = np.maximum(slope, change.max(-1) / step)
+    return slope
 
 
 def expected_normal(core):
@@ -159,7 +196,13 @@ def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
         # The lights' highlights are steeper than the smooth maps, so Cycles' pixel jitter
         # inside the 0.01 px filter moves them more: measured max 6.9e-4 (mean 5e-5).
         rtol = CYCLES_LIGHTS_RTOL
-    assert rel.max() < rtol, (engine, lookup, rel.max())
+    if engine == "eevee" and lookup == "lights":
+        # ... and Eevee's interpolated normals (NORMAL_ERR): per pixel, film and maths plus
+        # the highlight's slope times the normal's error (measured max 1.29e-3 on the pixel
+        # whose slope is 9.6, mean 3.8e-4).
+        rtol = rtol + NORMAL_ERR * normal_slope(arrays, graph, core)[:, None]
+    excess = rel - rtol
+    assert excess.max() < 0.0, (engine, lookup, rel.max(), excess.max())
 
 
 def sampling_graph():

@@ -5,9 +5,10 @@
 On the 5 training HDRIs of tools/fit_lookup_mix.py, the probe (24 px), F = 1: the exact single
 scatter against the extracted lights (light_shading.shade) plus the exact single scatter of the
 residual, so only the lights' own approximation is measured. Prints relL2 % median / max over
-the HDRIs (1) per spread limit and roughness at the shipped WIDEN, (2) per spread limit and
-WIDEN over rough 0.1-0.3. docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it.
-About 4 min.
+the HDRIs (1) per spread limit and roughness at the shipped widening (anisotropic, WIDEN),
+(2) per spread limit and widening over rough 0.1-0.3: isotropic ("iso", alpha'^2 = alpha^2 +
+WIDEN sigma^2, shipped before with 0.5) and anisotropic ("aniso", light_shading's module
+docstring). docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it. About 5 min.
 """
 
 from __future__ import annotations
@@ -29,7 +30,17 @@ from tools.fit_lookup_mix import LIGHTS_K, TRAIN  # noqa: E402
 
 CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
 ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
-WIDENS = (0.0, 0.5, 1.0, 2.0)
+#: (label, widen, across): the widenings of table (2).
+WIDENS = (
+    ("iso 0", 0.0, False),
+    ("iso 0.5", 0.5, False),
+    ("iso 1", 1.0, False),
+    ("iso 2", 2.0, False),
+    ("aniso 0.25", 0.25, True),
+    ("aniso 0.375", 0.375, True),
+    ("aniso 0.5", 0.5, True),
+)
+SHIPPED = ("aniso", light_shading.WIDEN, True)
 F1 = (1.0, 1.0, 1.0)
 
 
@@ -49,29 +60,35 @@ def main():
             for rough in ROUGH:
                 ref = pr.single_scatter(env, normals, rough, F1, F1)[inter]
                 res = pr.single_scatter(ext.residual, normals, rough, F1, F1)[inter]
-                for widen in WIDENS:
-                    lit = light_shading.shade(arr, normals, view, rough, F1, F1, widen=widen)
+                for label, widen, across in WIDENS + (SHIPPED,):
+                    lit = light_shading.shade(
+                        arr, normals, view, rough, F1, F1, widen=widen, widen_across=across
+                    )
                     err = 100 * np.linalg.norm(lit[inter] + res - ref) / np.linalg.norm(ref)
-                    if widen == light_shading.WIDEN:
+                    if label == SHIPPED[0]:
                         per_rough.setdefault((cap, rough), []).append(err)
-                    if rough <= 0.3:
-                        per_widen.setdefault((cap, widen), []).append(err)
+                    elif rough <= 0.3:
+                        per_widen.setdefault((cap, label), []).append(err)
         print(f"{name} done", file=sys.stderr, flush=True)
 
     def cell(v):
         return f"{np.median(v):.2f} / {np.max(v):.1f}"
 
     label = {c: "no limit" if c is None else f"{c:g} deg" for c in CAPS_DEG}
-    print(f"Per spread limit and roughness (WIDEN {light_shading.WIDEN:g}), relL2 median / max:")
+    print(
+        f"Per spread limit and roughness (anisotropic, WIDEN {light_shading.WIDEN:g}), "
+        "relL2 median / max:"
+    )
     print("| lights from | " + " | ".join(f"rough {r:g}" for r in ROUGH) + " |")
     print("|---|" + "---:|" * len(ROUGH))
     for cap in CAPS_DEG:
         print(f"| {label[cap]} | " + " | ".join(cell(per_rough[(cap, r)]) for r in ROUGH) + " |")
-    print("\nPer spread limit and WIDEN, rough 0.1-0.3, relL2 median / max:")
-    print("| lights from | " + " | ".join(f"WIDEN {w:g}" for w in WIDENS) + " |")
+    print("\nPer spread limit and widening, rough 0.1-0.3, relL2 median / max:")
+    print("| lights from | " + " | ".join(w[0] for w in WIDENS) + " |")
     print("|---|" + "---:|" * len(WIDENS))
     for cap in CAPS_DEG:
-        print(f"| {label[cap]} | " + " | ".join(cell(per_widen[(cap, w)]) for w in WIDENS) + " |")
+        cells = " | ".join(cell(per_widen[(cap, w[0])]) for w in WIDENS)
+        print(f"| {label[cap]} | {cells} |")
 
 
 if __name__ == "__main__":

@@ -6,14 +6,25 @@ irradiance it gives at normal incidence) and spread sigma_j (RMS angle of its po
 lights.Light.spread). Its single-scatter radiance towards v is the GGX microfacet BRDF
 (Walter 2007; height-correlated Smith, Heitz 2014) times the cosine:
 
-    L_j = D(n.h; alpha_j) G2(n.v, n.l; alpha) F(v.h; r, g) / (4 n.v) Phi_j,   h = (v + l) / |v + l|
+    L_j = D(h; alpha_x, alpha_y) G2(n.v, n.l; alpha) F(v.h; r, g) / (4 n.v) Phi_j,
+    h = (v + l) / |v + l|
 
 zero when n.l <= 0. F is the project's Fresnel (Gulbrandsen 2014 through the approximate
 conductor formula, fresnel.fresnel_artistic). A point light is right while the lobe is much
-wider than the region; for sharp lobes the region's extent is folded into the distribution by
-widening it (Karis 2013's sphere-light idea): alpha_j^2 = alpha^2 + WIDEN sigma_j^2, with D
-normalised at the widened alpha (so the light's energy is kept). WIDEN is chosen by measurement
-(tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md).
+wider than the region; for sharper lobes the region's extent is folded into the distribution by
+widening it (Karis 2013's sphere-light idea), anisotropically: near the highlight an offset
+dl of the light direction moves h by |dl| / 2 in the plane of incidence (the plane of l and v)
+and by |dl| / (2 v.h) across it. So D is the anisotropic GGX (Burley 2012; Heitz 2014) with axes x
+in that plane and y across it (both tangent to n),
+
+    alpha_x^2 = alpha^2 + WIDEN sigma_j^2,
+    alpha_y^2 = alpha^2 + WIDEN sigma_j^2 / max(v.h^2, VH2_MIN)
+
+(each at most 1), normalised at the widened alphas (so the light's energy is kept); with
+c = l x v, its y slope is h_y^2 = (n.c)^2 (n.h)^2 / (|c|^2 - (n.c)^2) and h_x^2 = 1 - (n.h)^2 -
+h_y^2. At v.h = 1 (light behind the viewer) the two axes agree. WIDEN is chosen by measurement
+(tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md); the isotropic widening of
+earlier versions is widen_across=False.
 
 Lights scheduled by roughness (bake.EnvConfig.lights_wide_deg): a light j is taken out of the
 specular levels from level index m_j on (its "from level"; 0 for a compact light, taken out of
@@ -32,8 +43,12 @@ import numpy as np
 from . import ggx
 from .fresnel import fresnel_artistic
 
-#: alpha_j^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/light_sweep.py).
-WIDEN = 0.5
+#: alpha_x^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/light_sweep.py).
+WIDEN = 0.375
+#: Floor of (v.h)^2 in the across-plane widening (grazing half angles).
+VH2_MIN = 0.05
+#: Floor of |c|^2 - (n.c)^2 in h_y^2 (c = l x v; the light behind the viewer).
+CROSS2_MIN = 1e-12
 #: Texels per light in the node image.
 TEXELS_PER_LIGHT = 2
 #: Columns of a lights array: direction (3), spread (rad), RGB power (3), solid angle (sr),
@@ -67,15 +82,29 @@ def as_array(lights):
     return arr
 
 
-def widened_alpha(alpha, spread, widen=WIDEN):
-    """sqrt(alpha^2 + widen spread^2), at most 1."""
-    return np.minimum(np.sqrt(np.square(alpha) + widen * np.square(spread)), 1.0)
+def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
+    """D of light direction d (3,) at the pixels, sr^-1: the anisotropic widening of the module
+    docstring (across=False: isotropic, alpha'^2 = alpha^2 + widen spread^2)."""
+    ax2 = np.minimum(np.square(alpha) + widen * spread * spread, 1.0)
+    if not across:
+        return ggx.ndf(nh, np.sqrt(ax2))
+    ay2 = np.minimum(np.square(alpha) + widen * spread * spread / np.maximum(vh * vh, VH2_MIN), 1.0)
+    c = np.cross(d[None, :], view)
+    nc = np.sum(n * c, -1)
+    nh2 = np.square(np.clip(nh, 0.0, 1.0))
+    hy2 = nc * nc * nh2 / np.maximum(np.sum(c * c, -1) - nc * nc, CROSS2_MIN)
+    hx2 = np.maximum(1.0 - nh2 - hy2, 0.0)
+    q = hx2 / ax2 + hy2 / ay2 + nh2
+    return np.where(nh > 0.0, 1.0 / (np.pi * np.sqrt(ax2 * ay2) * q * q), 0.0)
 
 
-def shade(lights, normals, view, rough, r, g, widen=WIDEN, gates=None, each=False):
+def shade(
+    lights, normals, view, rough, r, g, widen=WIDEN, gates=None, each=False, widen_across=True
+):
     """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
     (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
-    gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated."""
+    gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated.
+    widen_across=False: the isotropic widening (before the anisotropic one; studies)."""
     lights = as_array(lights)
     n = np.asarray(normals, np.float64)
     v = np.asarray(view, np.float64)
@@ -97,7 +126,7 @@ def shade(lights, normals, view, rough, r, g, widen=WIDEN, gates=None, each=Fals
         h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
         nh = np.sum(n * h, -1)
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
-        dist = ggx.ndf(nh, widened_alpha(alpha, spread, widen))
+        dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
         f = fresnel_artistic(vh[:, None], r, g)
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)
