@@ -267,3 +267,27 @@ def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
     assert aniso < iso and aniso < 0.5 * point
     if mu_o < 0.5:
         assert aniso < 0.5 * iso and aniso < 0.05
+
+
+def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule():
+    """luts/lookup_mix.json's residual table is fitted to the levels and gates of one light
+    schedule (tools/fit_lookup_mix.py records it); a bake with another schedule would read it
+    with the wrong lights in its levels. So the recorded schedule is EnvConfig's, with rung 5's
+    bake.DEFAULT_LIGHTS lights."""
+    import json
+    import os
+
+    from addon.core import lookup_mix
+    from addon.core.luts import default_lut_dir
+
+    with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
+        fitted = json.load(f)["lights"]
+    cfg = bake.EnvConfig()
+    assert fitted == {
+        "max": bake.DEFAULT_LIGHTS,
+        "k": cfg.lights_k,
+        "max_spread_deg": cfg.lights_max_spread_deg,
+        "wide_deg": cfg.lights_wide_deg,
+        "wide_ratio": cfg.lights_wide_ratio,
+        "compact_ratio": cfg.lights_compact_ratio,
+    }

@@ -81,10 +81,12 @@ class EnvConfig:
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
     #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
     #: keep it and the node group gates its exact shading off by the same level weights.
-    #: Ratio 2 measured against 1 and 4 (tools/fit_lookup_mix.py --wide-ratio; docs/
-    #: beyond_split_sum.md "Lights scheduled by roughness").
+    #: Ratio 1 since the lights are widened anisotropically (light_shading), measured against
+    #: 0.5, 0.75, 1.25 and the isotropic widening's 2 by refitting the table with each
+    #: (tools/fit_lookup_mix.py --wide-ratio; docs/beyond_split_sum.md "Lights scheduled by
+    #: roughness").
     lights_wide_deg: float = 30.0
-    lights_wide_ratio: float = 2.0
+    lights_wide_ratio: float = 1.0
     #: A compact light leaves the levels whose alpha is at least lights_compact_ratio x its
     #: spread: sharper lobes see the light's shape, which its level keeps and a (widened)
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
