@@ -204,50 +204,6 @@ def test_light_gates_are_the_lookups_level_shares():
         np.testing.assert_allclose(plain[:, 0], want, atol=1e-12)
 
 
-def _disc_light_case(mu_o, rough, rho_deg=1.0, k=48):
-    """A uniform disc light (radius rho) at the mirror direction of a normal at mu_o, seen
-    from v = -y: the exact single scatter (F = 1) of the disc (polar grid of k x k directions)
-    at 21 x 21 normals around that normal (+-2.5 lobe widths), and its lights-array row
-    (spread = the RMS angle of the sampled directions, power = radiance 1 x solid angle)."""
-    from addon.core import ggx
-
-    rho = np.radians(rho_deg)
-    v = np.array([0.0, -1.0, 0.0])
-    th = np.arccos(mu_o)
-    n0 = np.array([np.sin(th), -np.cos(th), 0.0])
-    l0 = 2.0 * mu_o * n0 - v
-
-    def frame(d):
-        t = np.cross(d, [0.0, 0.0, 1.0])
-        t /= np.linalg.norm(t)
-        return t, np.cross(d, t)
-
-    t1, t2 = frame(n0)
-    offs = np.linspace(-2.5, 2.5, 21) * max(rough * rough, rho / 2.0)
-    a, b = (q.reshape(-1, 1) for q in np.meshgrid(offs, offs))
-    n = n0 + a * t1 + b * t2
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    u1, u2 = frame(l0)
-    r = (np.sqrt((np.arange(k) + 0.5) / k) * rho)[None, :]
-    ph = ((np.arange(k) + 0.5) / k * 2.0 * np.pi)[:, None]
-    dirs = (
-        np.cos(r)[..., None] * l0
-        + np.sin(r)[..., None] * (np.cos(ph)[..., None] * u1 + np.sin(ph)[..., None] * u2)
-    ).reshape(-1, 3)
-    omega = 2.0 * np.pi * (1.0 - np.cos(rho))
-    alpha = rough * rough
-    nv = np.maximum(n @ v, ggx.MU_MIN)
-    nl = n @ dirs.T  # (P, S)
-    h = v + dirs
-    h /= np.linalg.norm(h, axis=1, keepdims=True)
-    f = ggx.ndf(n @ h.T, alpha) * ggx.smith_g2(nv[:, None], np.maximum(nl, ggx.MU_MIN), alpha)
-    ref = np.sum(np.where(nl > 0.0, f / (4.0 * nv[:, None]), 0.0), -1) * omega / dirs.shape[0]
-    row = np.zeros((1, light_shading.COLUMNS))
-    row[0, :3], row[0, 4:7], row[0, 7] = l0, omega, omega
-    row[0, 3] = np.sqrt(np.mean(np.square(np.arccos(np.clip(dirs @ l0, -1.0, 1.0)))))
-    return n, np.broadcast_to(v, n.shape), ref, row
-
-
 @pytest.mark.parametrize("mu_o", [0.35, 0.7])
 def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
     """A lobe not much wider than a light sees the light's extent, which the bake keeps only
@@ -256,7 +212,7 @@ def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
     of a 1-degree uniform disc at rough 0.2 it errs less than the isotropic widening shipped
     before (alpha'^2 = alpha^2 + 0.5 sigma^2), by half or more at grazing mu_o 0.35 (measured
     3.6% against 8.9% relL2; 1.3% against 1.5% at 0.7), and far less than a point light."""
-    n, v, ref, row = _disc_light_case(mu_o, 0.2)
+    n, v, ref, row = pr.disc_light_case(mu_o, 0.2)
 
     def err(**kw):
         got = light_shading.shade(row, n, v, 0.2, np.ones(3), np.ones(3), **kw)[:, 0]

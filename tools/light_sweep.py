@@ -8,7 +8,10 @@ residual, so only the lights' own approximation is measured. Prints relL2 % medi
 the HDRIs (1) per spread limit and roughness at the shipped widening (anisotropic, WIDEN),
 (2) per spread limit and widening over rough 0.1-0.3: isotropic ("iso", alpha'^2 = alpha^2 +
 WIDEN sigma^2, shipped before with 0.5) and anisotropic ("aniso", light_shading's module
-docstring). docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it. About 5 min.
+docstring). Then (3) a uniform 1-degree disc (probe_reference.disc_light_case: the exact single
+scatter of the disc over its highlight) per mu_o and roughness, relL2 % of each widening
+(`--disc-only`: this table alone, seconds). docs/beyond_split_sum.md and
+EnvConfig.lights_max_spread_deg quote it. About 5 min.
 """
 
 from __future__ import annotations
@@ -44,7 +47,27 @@ SHIPPED = ("aniso", light_shading.WIDEN, True)
 F1 = (1.0, 1.0, 1.0)
 
 
+def disc_table():
+    """Table (3): relL2 % of each widening against the exact single scatter of a disc."""
+    print("\nA uniform 1-degree disc over its highlight, relL2 %:")
+    print("| mu_o | rough | " + " | ".join(w[0] for w in WIDENS) + " |")
+    print("|---:|---:|" + "---:|" * len(WIDENS))
+    for mu_o in (0.35, 0.7, 0.95):
+        for rough in (0.1, 0.15, 0.2, 0.3):
+            n, v, ref, row = pr.disc_light_case(mu_o, rough)
+            cells = []
+            for _, widen, across in WIDENS:
+                got = light_shading.shade(
+                    row, n, v, rough, F1, F1, widen=widen, widen_across=across
+                )[:, 0]
+                cells.append(f"{100 * np.linalg.norm(got - ref) / np.linalg.norm(ref):.1f}")
+            print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
+
+
 def main():
+    if "--disc-only" in sys.argv[1:]:
+        disc_table()
+        return
     normals, _, _, inter = pr.probe_pixels(24)
     view = np.broadcast_to(pr.VIEW, normals.shape)
     per_rough, per_widen = {}, {}
@@ -89,6 +112,7 @@ def main():
     for cap in CAPS_DEG:
         cells = " | ".join(cell(per_widen[(cap, w[0])]) for w in WIDENS)
         print(f"| {label[cap]} | {cells} |")
+    disc_table()
 
 
 if __name__ == "__main__":

@@ -107,13 +107,15 @@ def _residual_table():
     return lookup_mix.load()["residual"]
 
 
-def rung5(bake, normals, mu, rough, disc=False):
-    """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3)."""
+def rung5(bake, normals, mu, rough, disc=False, widen=light_shading.WIDEN):
+    """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3); widen: the lights'
+    anisotropic widening (light_shading.WIDEN as shipped)."""
     view = np.broadcast_to(pr.VIEW, normals.shape)
     refl = 2.0 * mu[:, None] * normals - pr.VIEW[None, :]
     lights = light_shading.as_array(bake.lights)
     e = albedo_ss(mu, rough, np.ones((mu.size, 3)), np.ones((mu.size, 3)))[:, 0]
-    each = light_shading.shade(lights, normals, view, rough, F1, F1, each=True) / e[None, :, None]
+    each = light_shading.shade(lights, normals, view, rough, F1, F1, widen=widen, each=True)
+    each /= e[None, :, None]
     if disc:
         rho = np.arccos(1.0 - np.maximum(lights[:, 7], 0.0) / (2.0 * np.pi))
         lo, hi = DISC_BLEND
@@ -127,6 +129,9 @@ def rung5(bake, normals, mu, rough, disc=False):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--disc", action="store_true", help="also the disc model (not shipped)")
+    ap.add_argument(
+        "--widen", type=float, default=light_shading.WIDEN, help="the lights' widening (studies)"
+    )
     args = ap.parse_args()
     cfg = lights_config()
     cfg_disc = dataclasses.replace(cfg, lights_compact_ratio=0.0)  # compact: out of every level
@@ -145,7 +150,7 @@ def main():
             ref = pr.single_scatter(env, normals, rough, F1, F1)
             e = albedo_ss(mu, rough, np.ones((mu.size, 3)), np.ones((mu.size, 3)))[:, 0]
             got = {
-                "rung 5": rung5(lit, normals, mu, rough),
+                "rung 5": rung5(lit, normals, mu, rough, widen=args.widen),
                 "floor": e[:, None] * pr.prefiltered_at(env, refl, rough),
             }
             if args.disc:

@@ -395,3 +395,48 @@ def metrics(a, b, size=None):
     rel_l2 = np.linalg.norm(av - bv) / max(np.linalg.norm(bv), 1e-300)
     mre = np.mean(np.abs(av - bv) / (np.abs(bv) + 1e-3 * np.mean(bv)))
     return float(rel_l2), float(mre)
+
+
+def disc_light_case(mu_o, rough, rho_deg=1.0, k=48):
+    """A uniform disc light of radiance 1 and radius rho_deg at the mirror direction of a normal
+    at mu_o, seen from v = -y: (normals (P, 3), view (P, 3), the exact single scatter (F = 1)
+    of the disc at the normals (P,) by a polar grid of k x k directions, its light_shading
+    lights-array row (spread = the RMS angle of the sampled directions, power = solid angle)).
+    The normals are 21 x 21 around that normal, +-2.5 lobe widths (max(alpha, rho / 2))."""
+    from . import light_shading
+
+    rho = np.radians(rho_deg)
+    v = np.array([0.0, -1.0, 0.0])
+    th = np.arccos(mu_o)
+    n0 = np.array([np.sin(th), -np.cos(th), 0.0])
+    l0 = 2.0 * mu_o * n0 - v
+
+    def frame(d):
+        t = np.cross(d, [0.0, 0.0, 1.0])
+        t /= np.linalg.norm(t)
+        return t, np.cross(d, t)
+
+    t1, t2 = frame(n0)
+    offs = np.linspace(-2.5, 2.5, 21) * max(rough * rough, rho / 2.0)
+    a, b = (q.reshape(-1, 1) for q in np.meshgrid(offs, offs))
+    n = n0 + a * t1 + b * t2
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    u1, u2 = frame(l0)
+    r = (np.sqrt((np.arange(k) + 0.5) / k) * rho)[None, :]
+    ph = ((np.arange(k) + 0.5) / k * 2.0 * np.pi)[:, None]
+    dirs = (
+        np.cos(r)[..., None] * l0
+        + np.sin(r)[..., None] * (np.cos(ph)[..., None] * u1 + np.sin(ph)[..., None] * u2)
+    ).reshape(-1, 3)
+    omega = 2.0 * np.pi * (1.0 - np.cos(rho))
+    alpha = rough * rough
+    nv = np.maximum(n @ v, ggx.MU_MIN)
+    nl = n @ dirs.T  # (P, S)
+    h = v + dirs
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    f = ggx.ndf(n @ h.T, alpha) * ggx.smith_g2(nv[:, None], np.maximum(nl, ggx.MU_MIN), alpha)
+    ref = np.sum(np.where(nl > 0.0, f / (4.0 * nv[:, None]), 0.0), -1) * omega / dirs.shape[0]
+    row = np.zeros((1, light_shading.COLUMNS))
+    row[0, :3], row[0, 4:7], row[0, 7] = l0, omega, omega
+    row[0, 3] = np.sqrt(np.mean(np.square(np.arccos(np.clip(dirs @ l0, -1.0, 1.0)))))
+    return n, np.broadcast_to(v, n.shape), ref, row
