@@ -74,8 +74,8 @@ class EnvConfig:
     #: Regions whose power spread is at most this (degrees) are compact lights (scheduled with
     #: lights_compact_ratio); wider ones with lights_wide_ratio (tools/light_sweep.py: lights at
     #: every level + the exact residual at rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2
-    #: 0.89 / 0.46 / 0.14% with 1 degree, 7.8 / 0.93 / 0.18% without a limit; docs/
-    #: beyond_split_sum.md).
+    #: 2.17 / 0.40 / 0.11% with 1 degree, 11.6 / 0.93 / 0.17% without a limit, with the
+    #: anisotropic widening; docs/beyond_split_sum.md).
     lights_max_spread_deg: float = 1.0
     #: Roughness schedule for wider regions (light_shading): a region of spread sigma up to
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
