@@ -208,3 +208,31 @@ def test_light_free_levels_are_baked_only_for_scenes_with_rough_pixels():
     assert any("light-free" in m for m in msgs), msgs
     assert not any("light-free" in m for m in sn.uncovered(smooth, changed))  # other rungs
     assert not any("light-free" in m for m in sn.uncovered(rough, changed, lights=True))
+
+
+def test_the_shipped_tables_are_parsed_once_per_version_of_the_file(monkeypatch, tmp_path):
+    """The panels plan on every draw: lookup_widths and free_pixels_above parse
+    luts/lookup_mix.json once, and again when the file changes (its mtime or size), with the
+    same answers as the tables themselves."""
+    import os
+    import shutil
+
+    from addon.core import lookup_mix, luts
+
+    src = os.path.join(luts.default_lut_dir(), lookup_mix.FILE)
+    shutil.copy(src, tmp_path / lookup_mix.FILE)
+    monkeypatch.setattr(luts, "default_lut_dir", lambda: str(tmp_path))
+    calls = []
+    real_load = lookup_mix.load
+    monkeypatch.setattr(lookup_mix, "load", lambda **kw: calls.append(kw) or real_load(**kw))
+    sn._TABLE_FACTS.clear()
+    tables = real_load(path=str(tmp_path / lookup_mix.FILE))
+    for _ in range(3):
+        assert sn.lookup_widths("lights") == lookup_mix.width_range(tables)
+        assert sn.free_pixels_above(0.4) == lookup_mix.free_pixels_above(tables["residual"], 0.4)
+    assert len(calls) == 1
+    st = os.stat(tmp_path / lookup_mix.FILE)
+    os.utime(tmp_path / lookup_mix.FILE, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    sn.lookup_widths("lights")
+    assert len(calls) == 2
+    sn._TABLE_FACTS.clear()

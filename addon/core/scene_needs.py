@@ -206,11 +206,38 @@ def _range(values):
 DEFAULT_LOOKUP = "lights"
 
 
+#: What the plan needs from the shipped luts/lookup_mix.json, keyed by the file's (path,
+#: mtime, size): the panels ask on every draw, and parsing the file takes about a millisecond.
+_TABLE_FACTS = {}
+
+
+def _table_facts():
+    """{"widths": lookup_mix.width_range(), "residual_rough": the residual table's row
+    roughnesses} of the shipped tables, parsed again only when the file changes."""
+    import os
+
+    from . import lookup_mix
+    from .luts import default_lut_dir
+
+    path = os.path.join(default_lut_dir(), lookup_mix.FILE)
+    st = os.stat(path)
+    key = (path, st.st_mtime_ns, st.st_size)
+    if key not in _TABLE_FACTS:
+        tables = lookup_mix.load(path=path)
+        _TABLE_FACTS.clear()
+        _TABLE_FACTS[key] = {
+            "widths": lookup_mix.width_range(tables),
+            "residual_rough": tuple(float(r) for r in tables["residual"]["rough"]),
+        }
+    return _TABLE_FACTS[key]
+
+
 def free_pixels_above(free_rough):
     """Pixels of roughness above this read rung 5's light-free levels (lookup_mix)."""
     from . import lookup_mix
 
-    return lookup_mix.free_pixels_above(lookup_mix.load()["residual"], free_rough)
+    rows = {"rough": _table_facts()["residual_rough"]}
+    return lookup_mix.free_pixels_above(rows, free_rough)
 
 
 def lookup_widths(lookup=DEFAULT_LOOKUP):
@@ -218,9 +245,7 @@ def lookup_widths(lookup=DEFAULT_LOOKUP):
     the specular levels: 1 for the one-lookup rungs, the fitted tables' range for "fitted"
     and "lights" (lookup_mix: a lookup at s rough)."""
     if lookup in ("fitted", "lights"):
-        from . import lookup_mix
-
-        return lookup_mix.width_range()
+        return _table_facts()["widths"]
     return (1.0, 1.0)
 
 
