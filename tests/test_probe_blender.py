@@ -27,8 +27,8 @@ CYCLES_LIGHTS_RTOL = 1e-3
 #: Eevee with rung 5's lights: the interpolated normal of the probe's sphere (512 x 256
 #: segments: (2 pi / 512)^2 / 8 = 1.9e-5 rad between vertices, plus float32) moves a pixel on a
 #: light's steep highlight by slope x this, slope = the relative change of the numpy
-#: evaluation per radian of normal (normal_slope). Measured: the worst pixels of the lights
-#: render change by 9.6e-4 per 1e-4 rad, the median pixel by 7.7e-5.
+#: evaluation per radian of normal (normal_slope). Measured (the test prints it with -s): the
+#: lights render's worst pixel has slope 9.1 per radian, the median pixel 0.77.
 NORMAL_ERR = 5e-5
 
 
@@ -68,41 +68,35 @@ PARAMS = {
 
 def expected(arrays, graph, size):
     from addon.blender.scene import pixel_geometry
-    from node_groups import _eval
 
     normals, inside = pixel_geometry(size)
     # Leave out the outermost ring at the silhouette (the polygonal rim, issue 4).
     c = -1.0 + (np.arange(size) + 0.5) * 2.0 / size
     x, z = np.meshgrid(c, -c)
     core = (x * x + z * z) < (1.0 - 2.5 / size) ** 2
-    n = normals[core]
+    return evaluate_at(arrays, graph, normals[core]), core, inside
+
+
+def evaluate_at(arrays, graph, n):
+    """The numpy evaluation of the group's Color at PARAMS for normals n (P, 3), viewed along
+    +y as in the probe."""
+    from node_groups import _eval
+
     v = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
     inputs = {
         k: (np.broadcast_to(val, n.shape) if isinstance(val, tuple) else np.full(len(n), val))
         for k, val in PARAMS.items()
     }
-    out = _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)
-    return out["Color"], core, inside
+    return _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)[
+        "Color"
+    ]
 
 
 def normal_slope(arrays, graph, core, step=1e-4, tries=4, seed=0):
     """Per pixel of core, the largest relative change of the numpy evaluation per radian when
     the normal tilts by step in one of a few seeded random tangent directions."""
-    from node_groups import _eval
-
     normals = expected_normal(core)
-
-    def color(n):
-        v = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
-        inputs = {
-            k: (np.broadcast_to(val, n.shape) if isinstance(val, tuple) else np.full(len(n), val))
-            for k, val in PARAMS.items()
-        }
-        return _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)[
-            "Color"
-        ]
-
-    base = color(normals)
+    base = evaluate_at(arrays, graph, normals)
     rng = np.random.default_rng(seed)
     slope = np.zeros(len(normals))
     for _ in range(tries):
@@ -111,7 +105,7 @@ def normal_slope(arrays, graph, core, step=1e-4, tries=4, seed=0):
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         tilted = normals + step * d
         tilted /= np.linalg.norm(tilted, axis=1, keepdims=True)
-        change = np.abs(color(tilted) - base) / np.abs(base)
+        change = np.abs(evaluate_at(arrays, graph, tilted) - base) / np.abs(base)
         slope = np.maximum(slope, change.max(-1) / step)
     return slope
 
@@ -198,9 +192,13 @@ def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
         rtol = CYCLES_LIGHTS_RTOL
     if engine == "eevee" and lookup == "lights":
         # ... and Eevee's interpolated normals (NORMAL_ERR): per pixel, film and maths plus
-        # the highlight's slope times the normal's error (measured max 1.29e-3 on the pixel
-        # whose slope is 9.6, mean 3.8e-4).
-        rtol = rtol + NORMAL_ERR * normal_slope(arrays, graph, core)[:, None]
+        # the highlight's slope times the normal's error. Measured max 1.08e-3 (slope 9.1 at
+        # that pixel), mean 3.8e-4; at 1fab40e, with the table fitted before the anisotropic
+        # widening, 1.29e-3, over the flat 1.2e-3.
+        slope = normal_slope(arrays, graph, core)
+        worst = rel.max(-1).argmax()
+        print("slope per rad: worst pixel", slope[worst], "median", np.median(slope))
+        rtol = rtol + NORMAL_ERR * slope[:, None]
     excess = rel - rtol
     assert excess.max() < 0.0, (engine, lookup, rel.max(), excess.max())
 

@@ -85,10 +85,11 @@ def as_array(lights):
 def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
     """D of light direction d (3,) at the pixels, sr^-1: the anisotropic widening of the module
     docstring (across=False: isotropic, alpha'^2 = alpha^2 + widen spread^2)."""
-    ax2 = np.minimum(np.square(alpha) + widen * spread * spread, 1.0)
+    a2, grow = np.square(alpha), widen * spread * spread
+    ax2 = np.minimum(a2 + grow, 1.0)
     if not across:
         return ggx.ndf(nh, np.sqrt(ax2))
-    ay2 = np.minimum(np.square(alpha) + widen * spread * spread / np.maximum(vh * vh, VH2_MIN), 1.0)
+    ay2 = np.minimum(a2 + grow / np.maximum(vh * vh, VH2_MIN), 1.0)
     c = np.cross(d[None, :], view)
     nc = np.sum(n * c, -1)
     nh2 = np.square(np.clip(nh, 0.0, 1.0))

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 
@@ -214,8 +215,6 @@ _TABLE_FACTS = {}
 def _table_facts():
     """{"widths": lookup_mix.width_range(), "residual_rough": the residual table's row
     roughnesses} of the shipped tables, parsed again only when the file changes."""
-    import os
-
     from . import lookup_mix
     from .luts import default_lut_dir
 
