@@ -4,7 +4,11 @@
     n.l > 0, D the anisotropic GGX widened by the light's spread sigma (light_shading):
     alpha_x^2 = min(alpha^2 + WIDEN sigma^2, 1) in the plane of l and v,
     alpha_y^2 = min(alpha^2 + WIDEN sigma^2 / max(v.h^2, VH2_MIN), 1) across it,
-    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), c = l x v, h_x^2 = 1 - n.h^2 - h_y^2
+    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), c = l x v,
+    h_x^2 = 1 - n.h^2 - h_y^2;
+    capped by the unwidened GGX at the representative point l' (the light's tail):
+    D = min(D_widened(h), D(normalize(v + l'); alpha)), l' = normalize(l + t c_R),
+    c_R = max(l.R, 0) R - l, t = min(1, TAIL_REACH sigma / max(|c_R|, REACH_MIN))
 
 D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
 x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
@@ -17,12 +21,14 @@ import math
 from ._spec import Graph
 
 NAME = ".IW Light"
-VERSION = 2
-#: = addon.core.light_shading.WIDEN, VH2_MIN, CROSS2_MIN and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN
-#: (tests check).
+VERSION = 3
+#: = addon.core.light_shading.WIDEN, VH2_MIN, CROSS2_MIN, TAIL_REACH, REACH_MIN and
+#: ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
 WIDEN = 0.375
 VH2_MIN = 0.05
 CROSS2_MIN = 1e-12
+TAIL_REACH = 0.25
+REACH_MIN = 1e-12
 MU_MIN = 1e-6
 ALPHA_MIN = 1e-3
 
@@ -58,6 +64,30 @@ def widened_ndf(g, n, v, ldir, nh, vh, a2, theta):
     return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
 
 
+def tail_cap(g, n, v, ldir, a2, theta):
+    """The unwidened GGX D at the light's representative point (light_shading.tail_cap)."""
+    refl = g.vmath(
+        "SUBTRACT",
+        g.vmath("SCALE", n, scale=g.math("MULTIPLY", g.vmath("DOT_PRODUCT", n, v), 2.0)),
+        v,
+    )
+    toward = g.math("MAXIMUM", g.vmath("DOT_PRODUCT", refl, ldir), 0.0)
+    c_r = g.vmath("SUBTRACT", g.vmath("SCALE", refl, scale=toward), ldir)
+    reach = g.math("MULTIPLY", theta, TAIL_REACH)
+    t = g.math(
+        "MINIMUM",
+        g.math("DIVIDE", reach, g.math("MAXIMUM", g.vmath("LENGTH", c_r), REACH_MIN)),
+        1.0,
+    )
+    moved = g.vmath("NORMALIZE", g.vmath("ADD", ldir, g.vmath("SCALE", c_r, scale=t)))
+    h = g.vmath("NORMALIZE", g.vmath("ADD", v, moved))
+    nh = g.vmath("DOT_PRODUCT", n, h)
+    nh2 = g.math("MULTIPLY", nh, nh)
+    d = g.math("MULTIPLY_ADD", nh2, g.math("SUBTRACT", a2, 1.0), 1.0)
+    dist = g.math("DIVIDE", a2, g.math("MULTIPLY", math.pi, g.math("MULTIPLY", d, d)))
+    return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0), label="D tail")
+
+
 def build():
     g = Graph(NAME, VERSION, "One extracted light through the exact single-scatter BRDF")
     n = g.add_input("Normal", "vector", "Unit shading normal (world)", hide_value=True)
@@ -80,7 +110,9 @@ def build():
     vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
     a = g.math("MAXIMUM", alpha, ALPHA_MIN)
     a2 = g.math("MULTIPLY", a, a)
-    dist = widened_ndf(g, n, v, ldir, nh, vh, a2, theta)
+    dist = g.math(
+        "MINIMUM", widened_ndf(g, n, v, ldir, nh, vh, a2, theta), tail_cap(g, n, v, ldir, a2, theta)
+    )
     lam_i = smith_lambda(g, nl, a2)
     g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
     scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))

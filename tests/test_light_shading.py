@@ -225,11 +225,39 @@ def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
         assert aniso < 0.5 * iso and aniso < 0.05
 
 
-def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule():
+@pytest.mark.parametrize("mu_o", [0.35, 0.7])
+def test_a_widened_light_keeps_the_lobes_own_tail(mu_o):
+    """Away from a compact light the lobe convolved with it is the lobe itself, while the
+    widened GGX's tail is heavier by alpha_x alpha_y / alpha^2. The cap (the unwidened D at the
+    representative point, TAIL_REACH 0.25) restores the tail: over +-10 lobe widths about a
+    1-degree disc's highlight at rough 0.1, the mean per-pixel error (issue 4's MRE over the
+    pixels the disc lights) falls by three quarters or more (measured 135% -> 8.1% at mu_o
+    0.35, 64% -> 5.3% at 0.7; tools/light_sweep.py --tail). Over the highlight itself (+-2.5
+    widths) the relL2 stays within half a point at rough 0.2 (3.5% against 3.6%, 1.3% against
+    1.3%) and at rough 0.1 and mu_o 0.7 (12.4% both); at rough 0.1 and grazing mu_o 0.35 the
+    cap costs 18.9% -> 24.5%, the price docs/beyond_split_sum.md weighs."""
+
+    def errors(rough, span, **kw):
+        n, v, ref, row = pr.disc_light_case(mu_o, rough, span=span)
+        got = light_shading.shade(row, n, v, rough, np.ones(3), np.ones(3), **kw)[:, 0]
+        lit = ref > 1e-6 * ref.max()
+        rel = np.linalg.norm(got - ref) / np.linalg.norm(ref)
+        mre = np.mean(np.abs(got - ref)[lit] / (ref[lit] + 1e-3 * ref.mean()))
+        return rel, mre
+
+    (_, capped), (_, widened) = errors(0.1, 10.0), errors(0.1, 10.0, tail_reach=None)
+    assert capped < 0.25 * widened
+    for rough in (0.2, 0.1) if mu_o > 0.5 else (0.2,):
+        (capped, _), (widened, _) = errors(rough, 2.5), errors(rough, 2.5, tail_reach=None)
+        assert abs(capped - widened) < 0.005, (rough, capped, widened)
+
+
+def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_model():
     """luts/lookup_mix.json's residual table is fitted to the levels and gates of one light
     schedule (tools/fit_lookup_mix.py records it); a bake with another schedule would read it
     with the wrong lights in its levels. So the recorded schedule is EnvConfig's, with rung 5's
-    bake.DEFAULT_LIGHTS lights."""
+    bake.DEFAULT_LIGHTS lights; and the lights' shading it was fitted with (their widening and
+    tail cap: a lookup column carries its share of the lights as shaded) is light_shading's."""
     import json
     import os
 
@@ -237,7 +265,12 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule():
     from addon.core.luts import default_lut_dir
 
     with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
-        fitted = json.load(f)["lights"]
+        meta = json.load(f)
+    assert meta["light_model"] == {
+        "widen": light_shading.WIDEN,
+        "tail_reach": light_shading.TAIL_REACH,
+    }
+    fitted = meta["lights"]
     cfg = bake.EnvConfig()
     assert fitted == {
         "max": bake.DEFAULT_LIGHTS,

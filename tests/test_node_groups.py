@@ -469,6 +469,8 @@ def test_light_constants_agree_with_the_core():
     assert light.WIDEN == light_shading.WIDEN
     assert light.VH2_MIN == light_shading.VH2_MIN
     assert light.CROSS2_MIN == light_shading.CROSS2_MIN
+    assert light.TAIL_REACH == light_shading.TAIL_REACH
+    assert light.REACH_MIN == light_shading.REACH_MIN
     assert light.MU_MIN == ggx.MU_MIN and light.ALPHA_MIN == ggx.ALPHA_EVAL_MIN
 
 

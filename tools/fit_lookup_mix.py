@@ -10,11 +10,11 @@ is fitted by lookup_mix.K lookups (lookup_mix.fit_row): into the default bake's 
 env/bake.light_from_levels) each lookup's column carries with its gate ("residual", rung 5).
 Then prints, per test HDRI and roughness (rows and points between rows), single-scatter relL2
 / MRE of: the plain lookup along R, the fitted mixture, lights + plain lookup, lights + fitted
-mixture (all with the baked levels, so the bake's own error is included). About 4-10 min on the
-2-core machine; --eval-only about 2 min. The options --k, --lights, --wide-deg, --wide-ratio,
---compact-ratio and --rows are for the experiments of docs/beyond_split_sum.md; which compact
-regions are lights at every roughness and how they are widened is measured by
-tools/light_sweep.py.
+mixture (all with the baked levels, so the bake's own error is included). About 10-15 min on
+the 2-core machine; --eval-only about 2 min. The options --k, --lights, --wide-deg,
+--wide-ratio, --compact-ratio, --rows and --beam are for the experiments of
+docs/beyond_split_sum.md; which compact regions are lights at every roughness and how they are
+widened is measured by tools/light_sweep.py.
 """
 
 from __future__ import annotations
@@ -181,9 +181,11 @@ def lights_config():
     return env_bake.EnvConfig(**kw)
 
 
-def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_mix.K):
+def fit_tables(
+    scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_mix.K, beam=lookup_mix.BEAM
+):
     """Fit tables `names` (rows: the roughness nodes to fit, None = all; the others come from
-    `start`, default the plain lookup)."""
+    `start`, default the plain lookup; beam: lookup_mix.fit_row's search width)."""
     tables = {}
     report = {}
     for which in names:
@@ -192,7 +194,7 @@ def fit_tables(scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_m
             if rough == 0.0 or (rows is not None and round(rough, 3) not in rows):
                 continue  # a mirror: the plain lookup is exact
             cases = [s.case(which, rough) for s in scenes]
-            keys, w, rss, yy = lookup_mix.fit_row(cases, rough, k)
+            keys, w, rss, yy = lookup_mix.fit_row(cases, rough, k, beam)
             table["keys"][i], table["weights"][i] = keys, w
             report[f"{which} {rough:.1f}"] = {
                 "keys": keys.tolist(),
@@ -223,6 +225,12 @@ def main():
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
     )
     ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
+    ap.add_argument(
+        "--beam",
+        type=int,
+        default=lookup_mix.BEAM,
+        help="subsets kept per size in the search (1: greedy, before the beam search)",
+    )
     ap.add_argument("--lights", type=int, help="lights per bake (default env.bake.DEFAULT_LIGHTS)")
     ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
     ap.add_argument(
@@ -251,11 +259,13 @@ def main():
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
-        tables, report = fit_tables(train, ("residual",), rows, start=lookup_mix.load())
+        tables, report = fit_tables(
+            train, ("residual",), rows, start=lookup_mix.load(), beam=args.beam
+        )
         tables["full"] = lookup_mix.load()["full"]
         evaluate(tables, args.size)
         return
-    tables, report = fit_tables(train, k=args.k)
+    tables, report = fit_tables(train, k=args.k, beam=args.beam)
     meta = {
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py",
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
@@ -266,7 +276,9 @@ def main():
             key: getattr(lights_config(), f"lights_{key}")
             for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
         },
+        "light_model": {"widen": light_shading.WIDEN, "tail_reach": light_shading.TAIL_REACH},
         "k": args.k,
+        "beam": args.beam,
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
         "fit_report": report,
     }
@@ -277,7 +289,7 @@ def main():
 
 def evaluate(tables, size):
     """Print the held-out table (TEST HDRIs) of every rung."""
-    print(f"\nWIDEN = {light_shading.WIDEN}")
+    print(f"\nWIDEN = {light_shading.WIDEN}, TAIL_REACH = {light_shading.TAIL_REACH}")
     print("\nSingle scatter, held-out HDRIs, relL2 / MRE (%), baked levels:\n")
     names = ("plain", "fit2", "lights+plain", "lights+fit2")
     print("| HDRI | rough | " + " | ".join(names) + " |")

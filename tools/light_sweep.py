@@ -12,6 +12,15 @@ docstring). Then (3) a uniform 1-degree disc (probe_reference.disc_light_case: t
 scatter of the disc over its highlight) per mu_o and roughness, relL2 % of each widening
 (`--disc-only`: this table alone, seconds). docs/beyond_split_sum.md and
 EnvConfig.lights_max_spread_deg quote it. About 5 min.
+
+    nice .venv/bin/python tools/light_sweep.py --tail
+
+The tail cap (light_shading.TAIL_REACH) instead: on all 8 bundled HDRIs, the lights of rung 5's
+bake that have left the levels at each roughness (the schedule, bake.light_from_levels) shaded
+with each reach (and without the cap), plus the exact single scatter of everything else, so
+again only the lights' own approximation is measured: relL2 / MRE % median / max over the
+HDRIs; then the disc over its highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its
+tail, MRE over the pixels it lights). About 4 min.
 """
 
 from __future__ import annotations
@@ -27,9 +36,9 @@ sys.path.insert(0, ROOT)
 
 from addon.core import light_shading  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
-from addon.core.env import bake, hdri, lights  # noqa: E402
+from addon.core.env import bake, hdri, lights, prefilter  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
-from tools.fit_lookup_mix import LIGHTS_K, TRAIN  # noqa: E402
+from tools.fit_lookup_mix import LIGHTS_K, TRAIN, figures, lights_config  # noqa: E402
 
 CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
 ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
@@ -64,9 +73,95 @@ def disc_table():
             print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
 
 
+#: (label, tail_reach) of the --tail sweep: None = the widening alone.
+REACHES = (
+    ("no cap", None),
+    ("0", 0.0),
+    ("0.25", 0.25),
+    ("0.35", 0.35),
+    ("0.5", 0.5),
+    ("1", 1.0),
+    ("2", 2.0),
+)
+TAIL_ROUGH = (0.1, 0.15, 0.2, 0.3, 0.5)
+
+
+def scheduled_cases(env, rough_list, size=24):
+    """Per roughness: (lights array with only the lights out of the levels there, the exact
+    single scatter of the rest, the exact single scatter of env) at the probe's interior."""
+    cfg = lights_config()
+    normals, _, _, inter = pr.probe_pixels(size)
+    ext = lights.extract_lights(
+        env, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_wide_deg)
+    )
+    level_rough = list(prefilter.level_roughness(cfg.specular_levels))
+    from_level = bake.light_from_levels([li.spread for li in ext.lights], level_rough, cfg)
+    arr = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
+    for rough in rough_list:
+        out = [
+            j
+            for j, m in enumerate(from_level)
+            if m < len(level_rough) and level_rough[m] <= rough + 1e-9
+        ]
+        keep = [j for j in range(len(ext.lights)) if j not in out]
+        sub = arr.copy()
+        sub[keep, 4:7] = 0.0
+        rest = pr.single_scatter(ext.residual_keeping(keep), normals, rough, F1, F1)[inter]
+        ref = pr.single_scatter(env, normals, rough, F1, F1)[inter]
+        yield rough, sub, rest, ref
+
+
+def tail_sweep():
+    """The --tail tables (module docstring)."""
+    normals, _, _, inter = pr.probe_pixels(24)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    got = {}
+    for path in bundled_hdris():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env, _ = hdri.prepare(path)
+        for rough, sub, rest, ref in scheduled_cases(env, TAIL_ROUGH):
+            for label, reach in REACHES:
+                lit = light_shading.shade(sub, normals, view, rough, F1, F1, tail_reach=reach)
+                fig = figures(lit[inter] + rest, ref, np.ones(len(ref), bool))
+                got.setdefault((rough, label), []).append(fig)
+        print(f"{os.path.basename(path)} done", file=sys.stderr, flush=True)
+    print("Lights out of the levels (rung 5's schedule) + the exact rest, 8 bundled HDRIs,")
+    print("relL2 / MRE % median (max) per tail reach:")
+    print("| rough | " + " | ".join(r[0] for r in REACHES) + " |")
+    print("|---:|" + "---:|" * len(REACHES))
+    for rough in TAIL_ROUGH:
+        cells = []
+        for label, _ in REACHES:
+            a = np.array(got[(rough, label)])
+            med, mx = np.median(a, 0), a.max(0)
+            cells.append(f"{med[0]:.2f} / {med[1]:.2f} ({mx[0]:.1f} / {mx[1]:.1f})")
+        print(f"| {rough:g} | " + " | ".join(cells) + " |")
+    print("\nA uniform 1-degree disc: relL2 % over its highlight (+-2.5 lobe widths) / MRE % over")
+    print("+-10 widths (the pixels it lights), per tail reach:")
+    print("| mu_o | rough | " + " | ".join(r[0] for r in REACHES) + " |")
+    print("|---:|---:|" + "---:|" * len(REACHES))
+    for mu_o in (0.35, 0.7, 0.95):
+        for rough in (0.1, 0.15, 0.2, 0.3):
+            cells = []
+            for _, reach in REACHES:
+                n, v, ref, row = pr.disc_light_case(mu_o, rough)
+                near = light_shading.shade(row, n, v, rough, F1, F1, tail_reach=reach)[:, 0]
+                rel = np.linalg.norm(near - ref) / np.linalg.norm(ref)
+                n, v, ref, row = pr.disc_light_case(mu_o, rough, span=10.0)
+                far = light_shading.shade(row, n, v, rough, F1, F1, tail_reach=reach)[:, 0]
+                lit = ref > 1e-6 * ref.max()
+                mre = np.mean(np.abs(far - ref)[lit] / (ref[lit] + 1e-3 * ref.mean()))
+                cells.append(f"{100 * rel:.1f} / {100 * mre:.1f}")
+            print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
+
+
 def main():
     if "--disc-only" in sys.argv[1:]:
         disc_table()
+        return
+    if "--tail" in sys.argv[1:]:
+        tail_sweep()
         return
     normals, _, _, inter = pr.probe_pixels(24)
     view = np.broadcast_to(pr.VIEW, normals.shape)

@@ -26,6 +26,20 @@ h_y^2. At v.h = 1 (light behind the viewer) the two axes agree. WIDEN is chosen 
 (tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md); the isotropic widening of
 earlier versions is widen_across=False.
 
+Widening fixes the highlight's core but not its tail: away from a compact light, the lobe
+convolved with the light is the lobe itself, while the widened GGX's tail is heavier by
+alpha_x alpha_y / alpha^2 (GGX falls as alpha^2 / theta^4). So D is capped by the unwidened
+GGX at the light's representative point (Karis 2013, sphere lights): l moved towards the mirror
+direction R = 2 (n.v) n - v by at most TAIL_REACH x sigma,
+
+    D = min(D_widened(h), D(h'; alpha)),  h' = normalize(v + l'),
+    l' = normalize(l + t c_R),  c_R = max(l.R, 0) R - l,  t = min(1, TAIL_REACH sigma / |c_R|)
+
+(l' = l when l is more than 90 degrees from R). Within the light's reach of R the point lobe at
+l' is its peak and the widened D stays; beyond it the cap is the point light's own tail, a
+little closer to R. TAIL_REACH is measured (tools/light_sweep.py); tail_reach=None is the
+widening alone (before the cap; studies).
+
 Lights scheduled by roughness (bake.EnvConfig.lights_wide_deg): a light j is taken out of the
 specular levels from level index m_j on (its "from level"; 0 for a compact light, taken out of
 every level); the levels below keep it. A pixel reads levels through its lookups, so light j is
@@ -49,6 +63,11 @@ WIDEN = 0.375
 VH2_MIN = 0.05
 #: Floor of |c|^2 - (n.c)^2 in h_y^2 (c = l x v; the light behind the viewer).
 CROSS2_MIN = 1e-12
+#: The tail cap's representative point moves l towards R by at most TAIL_REACH x sigma
+#: (measured: tools/light_sweep.py).
+TAIL_REACH = 0.25
+#: Floor of |c_R| in the representative point (l on the line of R).
+REACH_MIN = 1e-12
 #: Texels per light in the node image.
 TEXELS_PER_LIGHT = 2
 #: Columns of a lights array: direction (3), spread (rad), RGB power (3), solid angle (sr),
@@ -99,13 +118,38 @@ def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
     return np.where(nh > 0.0, 1.0 / (np.pi * np.sqrt(ax2 * ay2) * q * q), 0.0)
 
 
+def tail_cap(n, view, d, alpha, spread, reach=TAIL_REACH):
+    """(P,) the unwidened GGX D at the representative point of light d (3,), sr^-1: the cap
+    of the widened D (module docstring)."""
+    refl = 2.0 * np.sum(n * view, -1, keepdims=True) * n - view
+    c_r = np.maximum(refl @ d, 0.0)[:, None] * refl - d[None, :]
+    t = np.minimum(1.0, reach * spread / np.maximum(np.linalg.norm(c_r, axis=-1), REACH_MIN))
+    moved = d[None, :] + t[:, None] * c_r
+    moved /= np.maximum(np.linalg.norm(moved, axis=-1, keepdims=True), 1e-300)
+    h = view + moved
+    h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
+    return ggx.ndf(np.sum(n * h, -1), alpha)
+
+
 def shade(
-    lights, normals, view, rough, r, g, widen=WIDEN, gates=None, each=False, widen_across=True
+    lights,
+    normals,
+    view,
+    rough,
+    r,
+    g,
+    widen=WIDEN,
+    gates=None,
+    each=False,
+    widen_across=True,
+    tail_reach=TAIL_REACH,
 ):
     """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
     (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
     gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated.
-    widen_across=False: the isotropic widening (before the anisotropic one; studies)."""
+    widen_across=False: the isotropic widening (before the anisotropic one; studies);
+    tail_reach: the tail cap's TAIL_REACH; None: the widening alone, without the cap (before
+    it; studies)."""
     lights = as_array(lights)
     n = np.asarray(normals, np.float64)
     v = np.asarray(view, np.float64)
@@ -128,6 +172,8 @@ def shade(
         nh = np.sum(n * h, -1)
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
         dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
+        if tail_reach is not None:
+            dist = np.minimum(dist, tail_cap(n, v, d, alpha, spread, tail_reach))
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
         f = fresnel_artistic(vh[:, None], r, g)
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)

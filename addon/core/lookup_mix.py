@@ -41,6 +41,8 @@ from .bases.lsq import nnls_gram
 ROUGH_NODES = tuple(i / 10 for i in range(11))
 MU_NODES = tuple(j / 8 for j in range(9))
 K = 6
+#: Subsets kept per size in fit_row's search (1 = greedy).
+BEAM = 8
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
 FILE = "lookup_mix.json"
@@ -256,14 +258,15 @@ def _solve_sum_to_one(g, rhs, n_keys):
     return w.ravel()
 
 
-def fit_row(cases, rough, k=K):
+def fit_row(cases, rough, k=K, beam=BEAM):
     """k lookups for one roughness row, chosen among every pair of candidates() (k > 2: the
     best pair extended one lookup at a time) by leave-one-case-out cross-validation: each case
     (one HDRI) is predicted by the weights the other cases fit, and the subset with the least
     summed held-out residual wins (a pair that fits the training lamps but nothing else
     loses); its weights are then fitted on all cases. Weights hat-linear in mu, non-negative,
     summing to 1 per mu node. Greedy selection measured about twice the held-out error
-    (docs/beyond_split_sum.md).
+    (docs/beyond_split_sum.md). The subsets grow by a beam search: the `beam` best subsets of
+    each size are each extended by every candidate (beam=1: the best pair extended greedily).
 
     cases: objects with .normals .refl .mu .e (P,) .y (ref flattened over interior pixels x 3)
     .interior (P,) bool, .scale, .level_mix(rough, dirs). Returns (keys (k, 2), weights
@@ -299,10 +302,18 @@ def fit_row(cases, rough, k=K):
             residual(_solve_sum_to_one(g - gh, rhs - rh, n), gh, rh, y2h) for gh, rh, y2h in sub
         )
 
-    # Every pair; a third (fourth ...) lookup extends the best smaller subset.
-    subset = min(itertools.combinations(range(len(cands)), min(k, 2)), key=score)
-    while len(subset) < k:
-        subset = min((subset + (i,) for i in range(len(cands)) if i not in subset), key=score)
+    # Every pair; a third (fourth ...) lookup extends the BEAM best smaller subsets (a beam
+    # search: extending the best pair alone can miss a better subset, docs/beyond_split_sum.md).
+    def best(subsets):
+        scored = sorted((score(q), q) for q in set(subsets))
+        return [q for _, q in scored[:beam]]
+
+    front = best(itertools.combinations(range(len(cands)), min(k, 2)))
+    while len(front[0]) < k:
+        front = best(
+            tuple(sorted(q + (i,))) for q in front for i in range(len(cands)) if i not in q
+        )
+    subset = front[0]
     cols = np.concatenate([np.arange(i * n_mu, (i + 1) * n_mu) for i in subset])
     g, rhs = g_all[np.ix_(cols, cols)], rhs_all[cols]
     x = _solve_sum_to_one(g, rhs, k)

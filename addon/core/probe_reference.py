@@ -397,12 +397,12 @@ def metrics(a, b, size=None):
     return float(rel_l2), float(mre)
 
 
-def disc_light_case(mu_o, rough, rho_deg=1.0, k=48):
+def disc_light_case(mu_o, rough, rho_deg=1.0, k=48, span=2.5):
     """A uniform disc light of radiance 1 and radius rho_deg at the mirror direction of a normal
     at mu_o, seen from v = -y: (normals (P, 3), view (P, 3), the exact single scatter (F = 1)
     of the disc at the normals (P,) by a polar grid of k x k directions, its light_shading
     lights-array row (spread = the RMS angle of the sampled directions, power = solid angle)).
-    The normals are 21 x 21 around that normal, +-2.5 lobe widths (max(alpha, rho / 2))."""
+    The normals are 21 x 21 around that normal, +-span lobe widths (max(alpha, rho / 2))."""
     from . import light_shading
 
     rho = np.radians(rho_deg)
@@ -417,7 +417,7 @@ def disc_light_case(mu_o, rough, rho_deg=1.0, k=48):
         return t, np.cross(d, t)
 
     t1, t2 = frame(n0)
-    offs = np.linspace(-2.5, 2.5, 21) * max(rough * rough, rho / 2.0)
+    offs = np.linspace(-span, span, 21) * max(rough * rough, rho / 2.0)
     a, b = (q.reshape(-1, 1) for q in np.meshgrid(offs, offs))
     n = n0 + a * t1 + b * t2
     n /= np.linalg.norm(n, axis=1, keepdims=True)

@@ -74,19 +74,19 @@ class EnvConfig:
     #: Regions whose power spread is at most this (degrees) are compact lights (scheduled with
     #: lights_compact_ratio); wider ones with lights_wide_ratio (tools/light_sweep.py: lights at
     #: every level + the exact residual at rough 0.1 / 0.2 / 0.3, median over 5 HDRIs, relL2
-    #: 2.17 / 0.40 / 0.11% with 1 degree, 11.6 / 0.93 / 0.17% without a limit, with the
-    #: anisotropic widening; docs/beyond_split_sum.md).
+    #: 2.15 / 0.40 / 0.11% with 1 degree, 5.61 / 0.92 / 0.17% without a limit, with the
+    #: anisotropic widening and the tail cap; docs/beyond_split_sum.md).
     lights_max_spread_deg: float = 1.0
     #: Roughness schedule for wider regions (light_shading): a region of spread sigma up to
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
     #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
     #: keep it and the node group gates its exact shading off by the same level weights.
-    #: Ratio 1 since the lights are widened anisotropically (light_shading), measured against
-    #: 0.5, 0.75, 1.25 and the isotropic widening's 2 by refitting the table with each
-    #: (tools/fit_lookup_mix.py --wide-ratio; docs/beyond_split_sum.md "Lights scheduled by
-    #: roughness").
+    #: Ratio 0.75 since the lights' tails are capped (light_shading.tail_cap; 1 with the
+    #: anisotropic widening alone, 2 with the isotropic one), measured against 0.875 and 1 by
+    #: refitting the table with each (tools/fit_lookup_mix.py --wide-ratio;
+    #: docs/beyond_split_sum.md "Which ratio").
     lights_wide_deg: float = 30.0
-    lights_wide_ratio: float = 1.0
+    lights_wide_ratio: float = 0.75
     #: A compact light leaves the levels whose alpha is at least lights_compact_ratio x its
     #: spread: sharper lobes see the light's shape, which its level keeps and a (widened)
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
