@@ -20,7 +20,8 @@ bake that have left the levels at each roughness (the schedule, bake.light_from_
 with each reach (and without the cap), plus the exact single scatter of everything else, so
 again only the lights' own approximation is measured: relL2 / MRE % median / max over the
 HDRIs; then the disc over its highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its
-tail, MRE over the pixels it lights). About 4 min.
+tail, MRE over the pixels it lights). About 4 min. `--wide-ratio R` schedules the lights with
+EnvConfig.lights_wide_ratio = R instead.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from addon.core import light_shading  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake, hdri, lights, prefilter  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
-from tools.fit_lookup_mix import LIGHTS_K, TRAIN, figures, lights_config  # noqa: E402
+from tools.fit_lookup_mix import LIGHTS_K, LIGHTS_OVERRIDES, TRAIN, figures, lights_config  # noqa: E402
 
 CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
 ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
@@ -161,6 +162,9 @@ def main():
         disc_table()
         return
     if "--tail" in sys.argv[1:]:
+        if "--wide-ratio" in sys.argv:
+            ratio = float(sys.argv[sys.argv.index("--wide-ratio") + 1])
+            LIGHTS_OVERRIDES["lights_wide_ratio"] = ratio
         tail_sweep()
         return
     normals, _, _, inter = pr.probe_pixels(24)
