@@ -144,16 +144,16 @@ def tail_sweep():
     print("|---:|---:|" + "---:|" * len(REACHES))
     for mu_o in (0.35, 0.7, 0.95):
         for rough in (0.1, 0.15, 0.2, 0.3):
+            n, v, ref, row = pr.disc_light_case(mu_o, rough)
+            nf, vf, ref_far, row_far = pr.disc_light_case(mu_o, rough, span=10.0)
+            lit = ref_far > 1e-6 * ref_far.max()
             cells = []
             for _, reach in REACHES:
-                n, v, ref, row = pr.disc_light_case(mu_o, rough)
                 near = light_shading.shade(row, n, v, rough, F1, F1, tail_reach=reach)[:, 0]
                 rel = np.linalg.norm(near - ref) / np.linalg.norm(ref)
-                n, v, ref, row = pr.disc_light_case(mu_o, rough, span=10.0)
-                far = light_shading.shade(row, n, v, rough, F1, F1, tail_reach=reach)[:, 0]
-                lit = ref > 1e-6 * ref.max()
-                mre = np.mean(np.abs(far - ref)[lit] / (ref[lit] + 1e-3 * ref.mean()))
-                cells.append(f"{100 * rel:.1f} / {100 * mre:.1f}")
+                far = light_shading.shade(row_far, nf, vf, rough, F1, F1, tail_reach=reach)[:, 0]
+                err = np.abs(far - ref_far)[lit] / (ref_far[lit] + 1e-3 * ref_far.mean())
+                cells.append(f"{100 * rel:.1f} / {100 * np.mean(err):.1f}")
             print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
 
 

@@ -118,10 +118,9 @@ def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
     return np.where(nh > 0.0, 1.0 / (np.pi * np.sqrt(ax2 * ay2) * q * q), 0.0)
 
 
-def tail_cap(n, view, d, alpha, spread, reach=TAIL_REACH):
+def tail_cap(n, view, refl, d, alpha, spread, reach=TAIL_REACH):
     """(P,) the unwidened GGX D at the representative point of light d (3,), sr^-1: the cap
-    of the widened D (module docstring)."""
-    refl = 2.0 * np.sum(n * view, -1, keepdims=True) * n - view
+    of the widened D (module docstring); refl (P, 3) the mirror directions 2 (n.v) n - v."""
     c_r = np.maximum(refl @ d, 0.0)[:, None] * refl - d[None, :]
     t = np.minimum(1.0, reach * spread / np.maximum(np.linalg.norm(c_r, axis=-1), REACH_MIN))
     moved = d[None, :] + t[:, None] * c_r
@@ -159,6 +158,7 @@ def shade(
     r = np.broadcast_to(np.asarray(r, np.float64), (p, 3))
     g = np.broadcast_to(np.asarray(g, np.float64), (p, 3))
     nv = np.maximum(np.sum(n * v, -1), ggx.MU_MIN)
+    refl = 2.0 * np.sum(n * v, -1, keepdims=True) * n - v  # the tail cap's R, once per call
     out = np.zeros((p, 3))
     per = np.zeros((lights.shape[0], p, 3))
     for j, (d, spread, power) in enumerate(
@@ -173,7 +173,7 @@ def shade(
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
         dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
         if tail_reach is not None:
-            dist = np.minimum(dist, tail_cap(n, v, d, alpha, spread, tail_reach))
+            dist = np.minimum(dist, tail_cap(n, v, refl, d, alpha, spread, tail_reach))
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
         f = fresnel_artistic(vh[:, None], r, g)
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)

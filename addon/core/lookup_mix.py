@@ -260,9 +260,9 @@ def _solve_sum_to_one(g, rhs, n_keys):
 
 def fit_row(cases, rough, k=K, beam=BEAM):
     """k lookups for one roughness row, chosen among every pair of candidates() (k > 2: the
-    best pair extended one lookup at a time) by leave-one-case-out cross-validation: each case
-    (one HDRI) is predicted by the weights the other cases fit, and the subset with the least
-    summed held-out residual wins (a pair that fits the training lamps but nothing else
+    best pairs extended one lookup at a time, below) by leave-one-case-out cross-validation:
+    each case (one HDRI) is predicted by the weights the other cases fit, and the subset with
+    the least summed held-out residual wins (a pair that fits the training lamps but nothing else
     loses); its weights are then fitted on all cases. Weights hat-linear in mu, non-negative,
     summing to 1 per mu node. Greedy selection measured about twice the held-out error
     (docs/beyond_split_sum.md). The subsets grow by a beam search: the `beam` best subsets of
