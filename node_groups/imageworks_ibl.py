@@ -42,7 +42,11 @@ LUT_SHAPES = {
 
 #: Roughness of the bake's default specular levels (addon/core/env/prefilter.DEFAULT_ROUGH;
 #: tests/test_node_groups.py checks they agree).
-SPECULAR_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+SPECULAR_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0) + (
+    1.25,
+    1.5,
+    2.0,
+)
 
 
 def default_layout():
@@ -206,7 +210,8 @@ def specular_lookup(lay, table, n_lights=0):
     """`.IW Specular Lookup`: lookup k of a fitted mixture's table row (_fitted_pair).
 
     Reads (t, s, w) from "lut:<table>" at the row's taps shifted by Column (k n_mu / width);
-    Color = w P(normalize(n + t (R - n)); clamp(s rough)) from the level atlas
+    Color = w P(normalize(n + t (R - n)); min(s rough, the last level's rough)) from the level atlas
+    (the levels above rough 1 are wider GGX kernels that only these lookups read)
     (_specular_atlas); Gate j = w Share clamp(c - m_j + 1, 0, 1), c the level coordinate of
     clamp(s rough) and m_j = From Level j, light j's first level (lookup_mix.light_gates).
     On a bake with light-free copies (rung 5), Lights Free = 1 reads them (the directory's
@@ -250,7 +255,7 @@ def specular_lookup(lay, table, n_lights=0):
         g.vmath("ADD", n, g.vmath("SCALE", g.vmath("SUBTRACT", refl_dir, n), scale=t)),
         label="lookup direction",
     )
-    r_k = g.math("MULTIPLY", s, rough, clamp=True)
+    r_k = g.math("MINIMUM", g.math("MULTIPLY", s, rough), float(nodes[-1]))
     c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
     col = _specular_atlas(g, r_k, d, lay, t=c_k, free=free)
     g.set_output("Color", g.vmath("SCALE", col, scale=w))

@@ -50,9 +50,9 @@ def test_every_term_matches_dense_sum():
 
 def test_default_layout_shapes():
     b = bake.bake_environment(_env(h=64))
-    assert b.specular_rough == list(prefilter.DEFAULT_ROUGH) and len(b.specular) == 14
+    assert b.specular_rough == list(prefilter.DEFAULT_ROUGH) and len(b.specular) == 17
     # level heights: the default HEIGHTS capped at the 64-row working height
-    assert [im.shape[0] for im in b.specular] == [64] * 8 + [32] * 6
+    assert [im.shape[0] for im in b.specular] == [64] * 8 + [32] * 9
     assert len(b.multiple) == 8 and b.multiple[0].shape == (32, 64, 3)
     assert len(b.diffuse) == 4 and all(len(row) == 4 for row in b.diffuse)
 

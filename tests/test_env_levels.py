@@ -77,3 +77,33 @@ def test_baked_levels_match_the_exact_prefiltered_radiance(city):
     # the tail cut of the two sharpest levels moves them by < 0.1% (relative L2)
     for i in (0, 1):
         assert _rel(b.specular[1 + i], exact_tail.specular[i]) < 1e-3
+
+
+def test_the_levels_above_rough_1_fit_the_rough_1_lobe():
+    """At rough 1 (alpha = 1, D = 1 / pi) the single-scatter lobe D G2 / (4 mu_o) is zonal about
+    n, and wider than the cosine that the rough-1 level's kernel D (n.l)+ is: from 2 mu / (1 + mu)
+    at mu_o = 1 to nearly uniform at grazing. Non-negative mixtures of the level kernels about n
+    (what lookups along n read) match it within 2.5% (relative L2 over the sphere) with the
+    levels above rough 1 (prefilter.DEFAULT_ROUGH), and miss it by more than 12% without them."""
+    from addon.core import ggx
+    from addon.core.bases.lsq import nnls_gram
+
+    x = np.linspace(0.0, 0.5, 4001)  # x = sin^2(theta / 2): dOmega = 4 pi dx
+    t = 1.0 - 2.0 * x
+
+    def unit(k):
+        return k / (np.sum(k) * (x[1] - x[0]))  # unit integral over the uniform x grid
+
+    def kernels_up_to(top):
+        nodes = [r for r in prefilter.DEFAULT_ROUGH if 0.5 <= r <= top]
+        return np.stack([unit(kernels.ggx(r * r)(x).astype(np.float64)) for r in nodes])
+
+    assert max(prefilter.DEFAULT_ROUGH) > 1.0
+    for mu_o in (0.3, 0.5, 0.8, 1.0):
+        lobe = unit(np.where(t > 0, ggx.smith_g2(mu_o, np.maximum(t, 1e-12), 1.0), 0.0))
+        misfit = []
+        for top in (1.0, max(prefilter.DEFAULT_ROUGH)):
+            b = kernels_up_to(top)
+            w = nnls_gram(b @ b.T, b @ lobe)
+            misfit.append(np.linalg.norm(w @ b - lobe) / np.linalg.norm(lobe))
+        assert misfit[0] > 0.12 and misfit[1] < 0.025, (mu_o, misfit)

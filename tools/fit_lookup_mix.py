@@ -219,6 +219,7 @@ def main():
     ap.add_argument("--wide-deg", type=float, help="EnvConfig.lights_wide_deg (experiments)")
     ap.add_argument("--wide-ratio", type=float, help="EnvConfig.lights_wide_ratio")
     ap.add_argument("--compact-ratio", type=float, help="EnvConfig.lights_compact_ratio")
+    ap.add_argument("--rel-floor", type=float, help="lookup_mix.REL_FLOOR of the fit's weights")
     ap.add_argument(
         "--rows",
         help="refit only these roughness rows of the residual table, "
@@ -247,6 +248,8 @@ def main():
         LIGHTS_OVERRIDES["lights_wide_ratio"] = args.wide_ratio
     if args.compact_ratio is not None:
         LIGHTS_OVERRIDES["lights_compact_ratio"] = args.compact_ratio
+    if args.rel_floor is not None:
+        lookup_mix.REL_FLOOR = args.rel_floor
     if args.lights is not None:
         LIGHTS_OVERRIDES["lights_max"] = args.lights
     if args.eval_rough:

@@ -8,7 +8,10 @@ HDRIs: docs/beyond_split_sum.md "How each step got there"):
 
     L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
 
-with P the baked levels (linear in roughness between levels, as the node group reads them).
+with P the baked levels (linear in roughness between levels, as the node group reads them),
+read at clamp(s_k rough, 0, WIDTH_MAX): the bake's levels above rough 1 (alpha > 1, wider than
+the cosine lobe of the rough-1 level; env/prefilter.DEFAULT_ROUGH) are what a rough lobe, zonal
+about n and wider than a cosine, is fitted with.
 Per roughness row rough_i (ROUGH_NODES) the K lookups (t_k, s_k) are chosen from CANDIDATES by
 leave-one-HDRI-out cross-validation (fit_row) and their weights are piecewise linear in mu_o
 (hat functions on MU_NODES), non-negative and summing to 1 at every mu node (so a constant
@@ -45,6 +48,9 @@ K = 6
 BEAM = 8
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
+#: A lookup reads the level of "roughness" clamp(s rough, 0, WIDTH_MAX); the levels above rough 1
+#: (env/prefilter.DEFAULT_ROUGH) are the GGX prefilter at alpha > 1, wider than any rough <= 1.
+WIDTH_MAX = 2.0
 FILE = "lookup_mix.json"
 NAMES = ("full", "residual")
 
@@ -117,7 +123,7 @@ def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
             wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
             if not np.any(wk != 0.0):
                 continue
-            x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)
+            x = np.clip(keys[row, k, 1] * rough, 0.0, WIDTH_MAX)
             val = sample(keys[row, k, 0], x)
             if free is not None and np.any(free):
                 val = np.where(free[:, None], free_sample(keys[row, k, 0], x), val)
@@ -176,7 +182,7 @@ def free_lowest_read(table, free_rough):
     for i in np.nonzero(is_free(nodes, free_rough))[0]:
         lo = float(nodes[max(i - 1, 0)])
         for k in np.nonzero(used[i])[0]:
-            lowest = min(lowest, float(np.clip(keys[i, k, 1] * lo, 0.0, 1.0)))
+            lowest = min(lowest, float(np.clip(keys[i, k, 1] * lo, 0.0, WIDTH_MAX)))
     return lowest
 
 
@@ -277,7 +283,7 @@ def fit_row(cases, rough, k=K, beam=BEAM):
     def block(case, key):
         t, s = key
         d = lerp_dirs(case.normals, case.refl, t)
-        p = case.level_mix(np.full(case.mu.shape, min(1.0, s * rough)), d)  # (P, 3)
+        p = case.level_mix(np.full(case.mu.shape, min(WIDTH_MAX, s * rough)), d)  # (P, 3)
         hm = hat(case.mu, MU_NODES) * case.e[:, None]  # (P, M)
         sel = case.interior
         return (hm[sel][:, None, :] * p[sel][:, :, None]).reshape(-1, n_mu)

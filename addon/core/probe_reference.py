@@ -327,9 +327,10 @@ def prefiltered_at(env, directions, rough, k=48, seed=1, chunk=32):
     """Karis 2013 prefiltered radiance at unit directions R (P, 3), n = v = R:
     int L(l) D(h) (R.l)+ dl / int D(h) (R.l)+ dl, with the same exact decomposition as
     single_scatter (hot texels by quadrature, the residual by a texel sum or, for sharp lobes,
-    by k x k stratified GGX samples of h)."""
+    by k x k stratified GGX samples of h). rough > 1 gives alpha = rough^2 > 1, the bake's wider
+    levels (env/prefilter.DEFAULT_ROUGH)."""
     rng = seeded_rng(seed)
-    alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
+    alpha = max(max(float(rough), 0.0) ** 2, ggx.ALPHA_EVAL_MIN)
     z = prefilter_normaliser(alpha)
     residual, (q_dirs, q_w, q_l), texels = decompose(env, alpha)
     texel_sum = texels is not None

@@ -269,7 +269,10 @@ def plan_bake(materials, base=DEFAULT, lookup=DEFAULT_LOOKUP):
     lo, hi = _range(m.roughness for m in mats)
     reasons.append(f"roughness used: {lo:.3g}..{hi:.3g}")
     s_min, s_max = lookup_widths(lookup)
-    spec = bracket(spec_nodes, min(1.0, lo * s_min), min(1.0, hi * s_max))
+    from . import lookup_mix
+
+    top = lookup_mix.WIDTH_MAX  # a lookup reads clamp(s rough, 0, WIDTH_MAX)
+    spec = bracket(spec_nodes, min(top, lo * s_min), min(top, hi * s_max))
     if (s_min, s_max) != (1.0, 1.0):
         reasons.append(f"{lookup} lookups read levels at {s_min:g}..{s_max:g} x roughness")
     mult = bracket(base.multiple_rough, lo, hi)

@@ -9,14 +9,22 @@ the GGX distribution of half vectors pushed to light directions, weighted by n.l
 normalised by the sum of weights (Filament's and Eevee-legacy's importance-sampled form
 estimates the same ratio). alpha = rough^2 (THEORY conventions).
 
-Roughness-to-level mapping (default 14 levels, DEFAULT_ROUGH): rough 0, 0.05, ..., 0.3 in
-steps of 0.05, then 0.4, ..., 1.0 in steps of 0.1; alpha = rough^2. A shader picks the level
-pair around its roughness and blends linearly in rough. Level 0 is the working source itself
-(rough 0, a mirror). Why this spacing (docs/environment.md, "Level spacing"): blending two
-levels only approximates the lobe in between, and with the talk's uniform 9 levels (rough
-l / 8) the exact prefiltered radiance at rough 0.05 / 0.2 was missed by 27% / 24% relL2 on
-city.exr (bright sun) from the blend alone; spacing 0.05 below rough 0.3 brings every midpoint
-to <= 6% there and <= 2% on forest.exr (tests/test_env_levels.py pins the spacing).
+Roughness-to-level mapping (default 17 levels, DEFAULT_ROUGH): rough 0, 0.05, ..., 0.3 in
+steps of 0.05, then 0.4, ..., 1.0 in steps of 0.1, then 1.25, 1.5 and 2; alpha = rough^2. A
+shader picks the level pair around its roughness and blends linearly in rough. Level 0 is the
+working source itself (rough 0, a mirror). The three levels above rough 1 are the same kernel
+at alpha > 1 (D then grows towards grazing half vectors, so the kernel is wider than the
+cosine lobe of alpha = 1): no material roughness reads them, only the fitted lookups of issue
+4's rungs 4 and 5 (lookup_mix: a lookup reads clamp(s rough, 0, 2)). A rough-1 GGX lobe is
+zonal about n, its shape running from 2 mu / (1 + mu) at mu_o = 1 to nearly uniform at
+grazing, wider than the cosine the rough-1 level gives; the wider levels cover that range
+(docs/beyond_split_sum.md "Levels wider than rough 1").
+
+Why this spacing (docs/environment.md, "Level spacing"): blending two levels only approximates
+the lobe in between, and with the talk's uniform 9 levels (rough l / 8) the exact prefiltered
+radiance at rough 0.05 / 0.2 was missed by 27% / 24% relL2 on city.exr (bright sun) from the
+blend alone; spacing 0.05 below rough 0.3 brings every midpoint to <= 6% there and <= 2% on
+forest.exr (tests/test_env_levels.py pins the spacing).
 Resolution shrinks with roughness: level l's height is the smallest power of two with
 H >= LOBE_TEXELS / alpha (the lobe's half width at half maximum, 1.29 alpha radians, spans
 about 2 texels), clamped to [32, MAX_LEVEL_HEIGHT] and to the working height; the source is
@@ -42,7 +50,11 @@ from .bright import convolve_split_many
 from .convolve import zonal_convolve_many
 
 #: Roughness of the default levels (see the module docstring).
-DEFAULT_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+DEFAULT_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0) + (
+    1.25,
+    1.5,
+    2.0,
+)
 #: Default number of prefiltered levels.
 LEVELS = len(DEFAULT_ROUGH)
 #: Level height rule: H >= LOBE_TEXELS / alpha, H in [32, MAX_LEVEL_HEIGHT].
@@ -62,7 +74,7 @@ def level_height(rough):
 #: Output heights of levels 1.. for the default levels (level 0 is the working source): the
 #: level_height rule, with rough 0.3 and 0.4 one octave finer (measured 1.5% from the exact
 #: prefiltered radiance at 64 / 32 rows on city.exr; tests/test_env_levels.py checks the levels).
-HEIGHTS = (512, 512, 256, 128, 128, 128, 64, 32, 32, 32, 32, 32, 32)
+HEIGHTS = (512, 512, 256, 128, 128, 128, 64, 32, 32, 32, 32, 32, 32, 32, 32, 32)
 
 
 def level_roughness(n_levels=LEVELS):
