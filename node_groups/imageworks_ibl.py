@@ -213,7 +213,7 @@ def specular_lookup(lay, table, n_lights=0):
     Color = w P(normalize(n + t (R - n)); min(s rough, the last level's rough)) from the level atlas
     (the levels above rough 1 are wider GGX kernels that only these lookups read)
     (_specular_atlas); Gate j = w Share clamp(c - m_j + 1, 0, 1), c the level coordinate of
-    clamp(s rough) and m_j = From Level j, light j's first level (lookup_mix.light_gates).
+    that roughness and m_j = From Level j, light j's first level (lookup_mix.light_gates).
     On a bake with light-free copies (rung 5), Lights Free = 1 reads them (the directory's
     second row) and opens every gate: Gate j = w Share (free_switch).
 

@@ -40,6 +40,7 @@ import os
 import numpy as np
 
 from .bases.lsq import nnls_gram
+from .env.prefilter import DEFAULT_ROUGH
 
 ROUGH_NODES = tuple(i / 10 for i in range(11))
 MU_NODES = tuple(j / 8 for j in range(9))
@@ -48,9 +49,9 @@ K = 6
 BEAM = 8
 CANDIDATE_T = (-0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25)
 CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
-#: A lookup reads the level of "roughness" clamp(s rough, 0, WIDTH_MAX); the levels above rough 1
-#: (env/prefilter.DEFAULT_ROUGH) are the GGX prefilter at alpha > 1, wider than any rough <= 1.
-WIDTH_MAX = 2.0
+#: A lookup reads the level of "roughness" clamp(s rough, 0, WIDTH_MAX), the bake's widest level;
+#: the levels above rough 1 are the GGX prefilter at alpha > 1, wider than any rough <= 1.
+WIDTH_MAX = float(DEFAULT_ROUGH[-1])
 FILE = "lookup_mix.json"
 NAMES = ("full", "residual")
 

@@ -269,10 +269,7 @@ def plan_bake(materials, base=DEFAULT, lookup=DEFAULT_LOOKUP):
     lo, hi = _range(m.roughness for m in mats)
     reasons.append(f"roughness used: {lo:.3g}..{hi:.3g}")
     s_min, s_max = lookup_widths(lookup)
-    from . import lookup_mix
-
-    top = lookup_mix.WIDTH_MAX  # a lookup reads clamp(s rough, 0, WIDTH_MAX)
-    spec = bracket(spec_nodes, min(top, lo * s_min), min(top, hi * s_max))
+    spec = bracket(spec_nodes, lo * s_min, hi * s_max)  # bracket clamps to the last level
     if (s_min, s_max) != (1.0, 1.0):
         reasons.append(f"{lookup} lookups read levels at {s_min:g}..{s_max:g} x roughness")
     mult = bracket(base.multiple_rough, lo, hi)
