@@ -1,14 +1,14 @@
 """`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
 
-    L = D(h; alpha_x, alpha_y) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),
-    n.l > 0, D the anisotropic GGX widened by the light's spread sigma (light_shading):
-    alpha_x^2 = min(alpha^2 + WIDEN sigma^2, 1) in the plane of l and v,
-    alpha_y^2 = min(alpha^2 + WIDEN sigma^2 / max(v.h^2, VH2_MIN), 1) across it,
-    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), c = l x v,
-    h_x^2 = 1 - n.h^2 - h_y^2;
-    capped by the unwidened GGX at the representative point l' (the light's tail):
-    D = min(D_widened(h), D(normalize(v + l'); alpha)), l' = normalize(l + t c_R),
-    c_R = max(l.R, 0) R - l, t = min(1, TAIL_REACH sigma / max(|c_R|, REACH_MIN))
+    L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
+    D = GGX averaged over the light as a uniform disc of radius DISC_RADIUS sigma
+    (light_shading's module docstring): with c = l x v,
+    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
+    m^2 = h^2 / max(n.h^2, NH2_MIN), b_x^2 = (DISC_RADIUS sigma / 2)^2,
+    vh = sqrt(max(v.h^2, VH2_MIN)), k = vh^(b_x^2 / (alpha^2 + b_x^2 + ASPECT_FALLOFF m^2)),
+    D = k mean(m_x^2 + k^2 m_y^2, b_x^2 k / vh, alpha^2 k) / max(n.h^2, NH2_MIN)^2,
+    mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
+    (root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2)
 
 D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
 x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
@@ -21,14 +21,15 @@ import math
 from ._spec import Graph
 
 NAME = ".IW Light"
-VERSION = 3
-#: = addon.core.light_shading.WIDEN, VH2_MIN, CROSS2_MIN, TAIL_REACH, REACH_MIN and
-#: ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
-WIDEN = 0.375
+VERSION = 4
+#: = addon.core.light_shading.DISC_RADIUS, ASPECT_FALLOFF, VH2_MIN, CROSS2_MIN, NH2_MIN,
+#: DISC_FLOOR and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
+DISC_RADIUS = math.sqrt(2.0)
+ASPECT_FALLOFF = 0.25
 VH2_MIN = 0.05
 CROSS2_MIN = 1e-12
-TAIL_REACH = 0.25
-REACH_MIN = 1e-12
+NH2_MIN = 1e-12
+DISC_FLOOR = 1e-30
 MU_MIN = 1e-6
 ALPHA_MIN = 1e-3
 
@@ -41,12 +42,44 @@ def smith_lambda(g, mu, alpha2):
     return g.math("DIVIDE", x, g.math("MULTIPLY", 2.0, g.math("ADD", 1.0, root)))
 
 
-def widened_ndf(g, n, v, ldir, nh, vh, a2, theta):
-    """The anisotropic widened GGX D (module docstring; light_shading.widened_ndf)."""
-    grow = g.math("MULTIPLY", g.math("MULTIPLY", theta, theta), WIDEN)
-    ax2 = g.math("MINIMUM", g.math("ADD", a2, grow), 1.0)
-    vh2 = g.math("MAXIMUM", g.math("MULTIPLY", vh, vh), VH2_MIN)
-    ay2 = g.math("MINIMUM", g.math("ADD", a2, g.math("DIVIDE", grow, vh2)), 1.0)
+def disc_mean(g, d2, b2, a2):
+    """Mean of the isotropic slope-space GGX over a disc (light_shading.disc_mean)."""
+    p = g.math("ADD", a2, d2)
+    pb = g.math("ADD", p, b2)
+    root = g.math(
+        "SQRT",
+        g.math(
+            "MAXIMUM",
+            g.math(
+                "SUBTRACT",
+                g.math("MULTIPLY", pb, pb),
+                g.math("MULTIPLY", 4.0, g.math("MULTIPLY", b2, d2)),
+            ),
+            DISC_FLOOR,
+        ),
+    )
+    gap = g.math("SUBTRACT", p, b2)
+    outside = g.math(
+        "DIVIDE",
+        g.math("MULTIPLY", a2, 2.0 / math.pi),
+        g.math("MULTIPLY", root, g.math("MAXIMUM", g.math("ADD", root, gap), DISC_FLOOR)),
+    )
+    inside = g.math(
+        "DIVIDE",
+        g.math("SUBTRACT", root, gap),
+        g.math(
+            "MULTIPLY", g.math("MULTIPLY", g.math("MAXIMUM", b2, DISC_FLOOR), 2.0 * math.pi), root
+        ),
+    )
+    # p >= b2: outside (the node's GREATER_THAN is strict; at p = b2 the branches agree)
+    sel = g.math("LESS_THAN", gap, 0.0)
+    return g.math("MULTIPLY_ADD", sel, g.math("SUBTRACT", inside, outside), outside)
+
+
+def disc_ndf(g, n, v, ldir, nh, vh, a2, theta):
+    """GGX averaged over the light as a uniform disc (module docstring; light_shading.disc_ndf)."""
+    bx2 = g.math("MULTIPLY", g.math("MULTIPLY", theta, theta), 0.25 * DISC_RADIUS * DISC_RADIUS)
+    vhc = g.math("SQRT", g.math("MAXIMUM", g.math("MULTIPLY", vh, vh), VH2_MIN))
     c = g.vmath("CROSS_PRODUCT", ldir, v)
     nc = g.vmath("DOT_PRODUCT", n, c)
     nc2 = g.math("MULTIPLY", nc, nc)
@@ -54,38 +87,16 @@ def widened_ndf(g, n, v, ldir, nh, vh, a2, theta):
     side = g.math("MAXIMUM", g.math("SUBTRACT", g.vmath("DOT_PRODUCT", c, c), nc2), CROSS2_MIN)
     hy2 = g.math("DIVIDE", g.math("MULTIPLY", nc2, nh2), side)
     hx2 = g.math("MAXIMUM", g.math("SUBTRACT", g.math("SUBTRACT", 1.0, nh2), hy2), 0.0)
-    q = g.math(
-        "ADD",
-        g.math("ADD", g.math("DIVIDE", hx2, ax2), g.math("DIVIDE", hy2, ay2)),
-        nh2,
-    )
-    norm = g.math("MULTIPLY", math.pi, g.math("SQRT", g.math("MULTIPLY", ax2, ay2)))
-    dist = g.math("DIVIDE", 1.0, g.math("MULTIPLY", norm, g.math("MULTIPLY", q, q)), label="D")
+    nh2s = g.math("MAXIMUM", nh2, NH2_MIN)
+    mx2 = g.math("DIVIDE", hx2, nh2s)
+    my2 = g.math("DIVIDE", hy2, nh2s)
+    spread = g.math("MULTIPLY_ADD", g.math("ADD", mx2, my2), ASPECT_FALLOFF, g.math("ADD", a2, bx2))
+    k = g.math("POWER", vhc, g.math("DIVIDE", bx2, spread), label="k")
+    d2 = g.math("MULTIPLY_ADD", g.math("MULTIPLY", k, k), my2, mx2)
+    b2 = g.math("DIVIDE", g.math("MULTIPLY", bx2, k), vhc)
+    mean = disc_mean(g, d2, b2, g.math("MULTIPLY", a2, k))
+    dist = g.math("DIVIDE", g.math("MULTIPLY", k, mean), g.math("MULTIPLY", nh2s, nh2s), label="D")
     return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
-
-
-def tail_cap(g, n, v, ldir, a2, theta):
-    """The unwidened GGX D at the light's representative point (light_shading.tail_cap)."""
-    refl = g.vmath(
-        "SUBTRACT",
-        g.vmath("SCALE", n, scale=g.math("MULTIPLY", g.vmath("DOT_PRODUCT", n, v), 2.0)),
-        v,
-    )
-    toward = g.math("MAXIMUM", g.vmath("DOT_PRODUCT", refl, ldir), 0.0)
-    c_r = g.vmath("SUBTRACT", g.vmath("SCALE", refl, scale=toward), ldir)
-    reach = g.math("MULTIPLY", theta, TAIL_REACH)
-    t = g.math(
-        "MINIMUM",
-        g.math("DIVIDE", reach, g.math("MAXIMUM", g.vmath("LENGTH", c_r), REACH_MIN)),
-        1.0,
-    )
-    moved = g.vmath("NORMALIZE", g.vmath("ADD", ldir, g.vmath("SCALE", c_r, scale=t)))
-    h = g.vmath("NORMALIZE", g.vmath("ADD", v, moved))
-    nh = g.vmath("DOT_PRODUCT", n, h)
-    nh2 = g.math("MULTIPLY", nh, nh)
-    d = g.math("MULTIPLY_ADD", nh2, g.math("SUBTRACT", a2, 1.0), 1.0)
-    dist = g.math("DIVIDE", a2, g.math("MULTIPLY", math.pi, g.math("MULTIPLY", d, d)))
-    return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0), label="D tail")
 
 
 def build():
@@ -110,9 +121,7 @@ def build():
     vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
     a = g.math("MAXIMUM", alpha, ALPHA_MIN)
     a2 = g.math("MULTIPLY", a, a)
-    dist = g.math(
-        "MINIMUM", widened_ndf(g, n, v, ldir, nh, vh, a2, theta), tail_cap(g, n, v, ldir, a2, theta)
-    )
+    dist = disc_ndf(g, n, v, ldir, nh, vh, a2, theta)
     lam_i = smith_lambda(g, nl, a2)
     g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
     scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))

@@ -204,19 +204,93 @@ def test_light_gates_are_the_lookups_level_shares():
         np.testing.assert_allclose(plain[:, 0], want, atol=1e-12)
 
 
+def test_disc_mean_is_the_average_of_ggx_over_a_disc():
+    """The closed form (light_shading's module docstring) against a fine polar quadrature of
+    the slope-space GGX over the disc, on both branches (centre outside and inside the disc,
+    a lobe much narrower than the disc), and its point limit P22(d) as the disc shrinks."""
+    r = (np.arange(400) + 0.5) / 400
+    ph = (np.arange(400) + 0.5) / 400 * 2.0 * np.pi
+    for d, b, a in [
+        (0.0, 1.0, 1.0),
+        (1.0, 0.5, 0.3),
+        (2.0, 1.0, 0.5),
+        (0.3, 1.0, 0.1),
+        (0.9, 1.0, 0.02),
+    ]:
+        rr = np.sqrt(r)[:, None] * b  # equal-area rings
+        x, y = d + rr * np.cos(ph), rr * np.sin(ph)
+        want = np.mean(1.0 / (np.pi * a * a * np.square(1.0 + (x * x + y * y) / (a * a))))
+        got = light_shading.disc_mean(d * d, b * b, a * a)
+        assert abs(got / want - 1.0) < 2e-3, (d, b, a, got, want)
+    for d, a in [(0.0, 0.1), (0.2, 0.1), (1.0, 0.5)]:
+        point = a * a / (np.pi * np.square(a * a + d * d))
+        np.testing.assert_allclose(light_shading.disc_mean(d * d, 1e-14, a * a), point, rtol=1e-6)
+
+
+def _disc_errors(mu_o, rough, span, **kw):
+    """(relL2, MRE) of shade against the exact single scatter of a 1-degree uniform disc over
+    +-span lobe widths about its highlight (MRE over the pixels the disc lights)."""
+    n, v, ref, row = pr.disc_light_case(mu_o, rough, span=span)
+    got = light_shading.shade(row, n, v, rough, np.ones(3), np.ones(3), **kw)[:, 0]
+    lit = ref > 1e-6 * ref.max()
+    rel = np.linalg.norm(got - ref) / np.linalg.norm(ref)
+    mre = np.mean(np.abs(got - ref)[lit] / (ref[lit] + 1e-3 * ref.mean()))
+    return rel, mre
+
+
+@pytest.mark.parametrize("mu_o", [0.7, 0.95])
+def test_a_disc_light_is_the_lobe_averaged_over_the_disc(mu_o):
+    """A lobe about as wide as the light sees its extent. The shipped model averages GGX over
+    the light taken as a uniform disc (closed form): at rough 0.1, where the 1-degree disc's
+    spread is 1.2 x alpha, its relL2 over the highlight is 2.5% at mu_o 0.7 and 0.2% at 0.95,
+    where the widened GGX shipped before errs 12.4% and 9.8% (tools/light_sweep.py
+    --disc-only); over +-10 lobe widths (the tail) MRE 0.8% and 0.2% against 5.3% and 5.2%."""
+    for rough in (0.1, 0.2):
+        disc, widened = (
+            _disc_errors(mu_o, rough, 2.5),
+            _disc_errors(mu_o, rough, 2.5, model="widened"),
+        )
+        assert disc[0] < 0.35 * widened[0], (rough, disc, widened)
+    assert _disc_errors(mu_o, 0.1, 2.5)[0] < 0.03
+    disc, widened = _disc_errors(mu_o, 0.1, 10.0), _disc_errors(mu_o, 0.1, 10.0, model="widened")
+    assert disc[1] < 0.2 * widened[1] and disc[1] < 0.01, (disc, widened)
+
+
+def test_a_disc_light_at_grazing_angles_trades_peak_for_tail():
+    """At mu_o 0.35 (v.h 0.35: the light's half vectors fill an ellipse of aspect 2.9, which the
+    closed form takes as a circle in a stretched frame) the disc model is not uniformly better:
+    over the highlight at rough 0.1 relL2 19.6% against the widened GGX's 24.5%, at rough 0.2
+    4.9% against 3.5%; over the tail MRE 5.7% against 8.1% at rough 0.1 and 0.8% against 2.8%
+    at rough 0.2. The bounds hold both models to what was measured."""
+    for rough, near_max, tail_max in ((0.1, 0.21, 0.065), (0.2, 0.055, 0.01)):
+        near, tail = _disc_errors(0.35, rough, 2.5)[0], _disc_errors(0.35, rough, 10.0)[1]
+        assert near < near_max and tail < tail_max, (rough, near, tail)
+        assert tail < _disc_errors(0.35, rough, 10.0, model="widened")[1]
+
+
+def test_a_point_light_is_the_same_in_both_models():
+    """Spread 0: the disc model's closed form is the point light's GGX, as the widened one is."""
+    n, v, _, row = pr.disc_light_case(0.7, 0.3)
+    row = row.copy()
+    row[0, 3] = 0.0
+    disc = light_shading.shade(row, n, v, 0.3, *GOLD)
+    widened = light_shading.shade(row, n, v, 0.3, *GOLD, model="widened", tail_reach=None)
+    np.testing.assert_allclose(disc, widened, rtol=1e-9)
+
+
 @pytest.mark.parametrize("mu_o", [0.35, 0.7])
-def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
-    """A lobe not much wider than a light sees the light's extent, which the bake keeps only
-    as its spread. Near the highlight, h moves |dl| / 2 in the plane of incidence and
-    |dl| / (2 v.h) across it, so the widening is anisotropic: against the exact single scatter
-    of a 1-degree uniform disc at rough 0.2 it errs less than the isotropic widening shipped
-    before (alpha'^2 = alpha^2 + 0.5 sigma^2), by half or more at grazing mu_o 0.35 (measured
-    3.6% against 8.9% relL2; 1.3% against 1.5% at 0.7), and far less than a point light."""
+def test_the_widened_model_is_widened_across_the_plane_of_incidence(mu_o):
+    """model="widened" (shipped before the disc model; studies). Near the highlight, h moves
+    |dl| / 2 in the plane of incidence and |dl| / (2 v.h) across it, so its widening is
+    anisotropic: against the exact single scatter of a 1-degree uniform disc at rough 0.2 it
+    errs less than the isotropic widening (alpha'^2 = alpha^2 + 0.5 sigma^2), by half or more at
+    grazing mu_o 0.35 (measured 3.6% against 8.9% relL2; 1.3% against 1.5% at 0.7), and far
+    less than a point light."""
     n, v, ref, row = pr.disc_light_case(mu_o, 0.2)
 
     def err(**kw):
-        got = light_shading.shade(row, n, v, 0.2, np.ones(3), np.ones(3), **kw)[:, 0]
-        return np.linalg.norm(got - ref) / np.linalg.norm(ref)
+        got = light_shading.shade(row, n, v, 0.2, np.ones(3), np.ones(3), model="widened", **kw)
+        return np.linalg.norm(got[:, 0] - ref) / np.linalg.norm(ref)
 
     aniso, iso = err(), err(widen=0.5, widen_across=False)
     point = err(widen=0.0, widen_across=False)
@@ -226,38 +300,41 @@ def test_a_disc_light_is_widened_across_the_plane_of_incidence(mu_o):
 
 
 @pytest.mark.parametrize("mu_o", [0.35, 0.7])
-def test_a_widened_light_keeps_the_lobes_own_tail(mu_o):
-    """Away from a compact light the lobe convolved with it is the lobe itself, while the
-    widened GGX's tail is heavier by alpha_x alpha_y / alpha^2. The cap (the unwidened D at the
-    representative point, TAIL_REACH 0.25) restores the tail: over +-10 lobe widths about a
-    1-degree disc's highlight at rough 0.1, the mean per-pixel error (issue 4's MRE over the
-    pixels the disc lights) falls by three quarters or more (measured 135% -> 8.1% at mu_o
-    0.35, 64% -> 5.3% at 0.7; tools/light_sweep.py --tail). Over the highlight itself (+-2.5
-    widths) the relL2 stays within half a point at rough 0.2 (3.5% against 3.6%, 1.3% against
-    1.3%) and at rough 0.1 and mu_o 0.7 (12.4% both); at rough 0.1 and grazing mu_o 0.35 the
-    cap costs 18.9% -> 24.5%, the price docs/beyond_split_sum.md weighs."""
-
-    def errors(rough, span, **kw):
-        n, v, ref, row = pr.disc_light_case(mu_o, rough, span=span)
-        got = light_shading.shade(row, n, v, rough, np.ones(3), np.ones(3), **kw)[:, 0]
-        lit = ref > 1e-6 * ref.max()
-        rel = np.linalg.norm(got - ref) / np.linalg.norm(ref)
-        mre = np.mean(np.abs(got - ref)[lit] / (ref[lit] + 1e-3 * ref.mean()))
-        return rel, mre
-
-    (_, capped), (_, widened) = errors(0.1, 10.0), errors(0.1, 10.0, tail_reach=None)
+def test_the_widened_model_keeps_the_lobes_own_tail(mu_o):
+    """model="widened": away from a compact light the lobe convolved with it is the lobe
+    itself, while the widened GGX's tail is heavier by alpha_x alpha_y / alpha^2. Its cap (the
+    unwidened D at the representative point, TAIL_REACH 0.25) restores the tail: over +-10
+    lobe widths about a 1-degree disc's highlight at rough 0.1, the MRE falls by three quarters
+    or more (measured 135% -> 8.1% at mu_o 0.35, 64% -> 5.3% at 0.7; tools/light_sweep.py
+    --tail). Over the highlight itself (+-2.5 widths) the relL2 stays within half a point at
+    rough 0.2 and at rough 0.1 and mu_o 0.7."""
+    wide = {"model": "widened"}
+    (_, capped), (_, widened) = (
+        _disc_errors(mu_o, 0.1, 10.0, **wide),
+        _disc_errors(mu_o, 0.1, 10.0, tail_reach=None, **wide),
+    )
     assert capped < 0.25 * widened
     for rough in (0.2, 0.1) if mu_o > 0.5 else (0.2,):
-        (capped, _), (widened, _) = errors(rough, 2.5), errors(rough, 2.5, tail_reach=None)
+        (capped, _), (widened, _) = (
+            _disc_errors(mu_o, rough, 2.5, **wide),
+            _disc_errors(mu_o, rough, 2.5, tail_reach=None, **wide),
+        )
         assert abs(capped - widened) < 0.005, (rough, capped, widened)
+
+
+def test_an_unknown_light_model_is_refused():
+    n, v, _, row = pr.disc_light_case(0.7, 0.3)
+    with pytest.raises(ValueError, match="model"):
+        light_shading.shade(row, n, v, 0.3, *GOLD, model="sphere")
 
 
 def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_model():
     """luts/lookup_mix.json's residual table is fitted to the levels and gates of one light
     schedule (tools/fit_lookup_mix.py records it); a bake with another schedule would read it
     with the wrong lights in its levels. So the recorded schedule is EnvConfig's, with rung 5's
-    bake.DEFAULT_LIGHTS lights; and the lights' shading it was fitted with (their widening and
-    tail cap: a lookup column carries its share of the lights as shaded) is light_shading's."""
+    bake.DEFAULT_LIGHTS lights; and the lights' shading it was fitted with (a lookup column
+    carries its share of the lights as shaded) is light_shading's: the disc model and its
+    constants."""
     import json
     import os
 
@@ -267,8 +344,9 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
     with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
         meta = json.load(f)
     assert meta["light_model"] == {
-        "widen": light_shading.WIDEN,
-        "tail_reach": light_shading.TAIL_REACH,
+        "model": "disc",
+        "disc_radius": light_shading.DISC_RADIUS,
+        "aspect_falloff": light_shading.ASPECT_FALLOFF,
     }
     fitted = meta["lights"]
     cfg = bake.EnvConfig()

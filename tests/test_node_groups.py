@@ -439,8 +439,11 @@ def test_rough_rows_read_the_light_free_levels(name):
             np.testing.assert_allclose(got, off, rtol=1e-6)
         else:
             assert np.abs(got - off).max() > 1e-3 * np.abs(off).max(), x
+    # Continuity: a jump between the rows would be > 1e-3 (the copies' share above), while
+    # the smooth slope of the gates times a bright wide light (the second, spread 0.2 rad) moves
+    # the colour by up to ~50 x the step relative (1e-4 at a step of 1e-6 with the disc lights).
     for x in (0.3, 0.4):
-        np.testing.assert_allclose(color(x - 1e-6), color(x + 1e-6), rtol=1e-4)
+        np.testing.assert_allclose(color(x - 1e-7), color(x + 1e-7), rtol=1e-4)
 
 
 def test_light_subgroup_is_the_exact_brdf():
@@ -466,11 +469,12 @@ def test_light_constants_agree_with_the_core():
     from addon.core import ggx, light_shading
     from node_groups import light
 
-    assert light.WIDEN == light_shading.WIDEN
+    assert light.DISC_RADIUS == light_shading.DISC_RADIUS
+    assert light.ASPECT_FALLOFF == light_shading.ASPECT_FALLOFF
     assert light.VH2_MIN == light_shading.VH2_MIN
     assert light.CROSS2_MIN == light_shading.CROSS2_MIN
-    assert light.TAIL_REACH == light_shading.TAIL_REACH
-    assert light.REACH_MIN == light_shading.REACH_MIN
+    assert light.NH2_MIN == light_shading.NH2_MIN
+    assert light.DISC_FLOOR == light_shading.DISC_FLOOR
     assert light.MU_MIN == ggx.MU_MIN and light.ALPHA_MIN == ggx.ALPHA_EVAL_MIN
 
 

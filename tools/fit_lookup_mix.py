@@ -279,7 +279,11 @@ def main():
             key: getattr(lights_config(), f"lights_{key}")
             for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
         },
-        "light_model": {"widen": light_shading.WIDEN, "tail_reach": light_shading.TAIL_REACH},
+        "light_model": {
+            "model": "disc",
+            "disc_radius": light_shading.DISC_RADIUS,
+            "aspect_falloff": light_shading.ASPECT_FALLOFF,
+        },
         "k": args.k,
         "beam": args.beam,
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
@@ -292,7 +296,10 @@ def main():
 
 def evaluate(tables, size):
     """Print the held-out table (TEST HDRIs) of every rung."""
-    print(f"\nWIDEN = {light_shading.WIDEN}, TAIL_REACH = {light_shading.TAIL_REACH}")
+    print(
+        f"\nlights: disc model, DISC_RADIUS = {light_shading.DISC_RADIUS:.4f}, "
+        f"ASPECT_FALLOFF = {light_shading.ASPECT_FALLOFF}"
+    )
     print("\nSingle scatter, held-out HDRIs, relL2 / MRE (%), baked levels:\n")
     names = ("plain", "fit2", "lights+plain", "lights+fit2")
     print("| HDRI | rough | " + " | ".join(names) + " |")

@@ -1,27 +1,33 @@
-"""Which regions become lights, and how much a light's lobe is widened (issue 4, rung 5).
+"""Which regions become lights, and how a light's lobe is shaded (issue 4, rung 5).
 
     nice .venv/bin/python tools/light_sweep.py
 
 On the 5 training HDRIs of tools/fit_lookup_mix.py, the probe (24 px), F = 1: the exact single
 scatter against the extracted lights (light_shading.shade) plus the exact single scatter of the
 residual, so only the lights' own approximation is measured. Prints relL2 % median / max over
-the HDRIs (1) per spread limit and roughness at the shipped widening (anisotropic, WIDEN),
-(2) per spread limit and widening over rough 0.1-0.3: isotropic ("iso", alpha'^2 = alpha^2 +
-WIDEN sigma^2, shipped before with 0.5) and anisotropic ("aniso", light_shading's module
-docstring). Then (3) a uniform 1-degree disc (probe_reference.disc_light_case: the exact single
-scatter of the disc over its highlight) per mu_o and roughness, relL2 % of each widening
-(`--disc-only`: this table alone, seconds). docs/beyond_split_sum.md and
-EnvConfig.lights_max_spread_deg quote it. About 5 min.
+the HDRIs (1) per spread limit and roughness with the shipped disc model, (2) per spread limit
+over rough 0.1-0.3 for the widened models shipped before (model="widened", with its tail cap):
+isotropic ("iso", alpha'^2 = alpha^2 + WIDEN sigma^2) and anisotropic ("aniso",
+light_shading's module docstring), and the disc model ("disc"). Then (3) a uniform 1-degree
+disc (probe_reference.disc_light_case: the exact single scatter of the disc over its highlight)
+per mu_o and roughness, relL2 % of each (`--disc-only`: this table alone, seconds).
+docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it. About 5 min.
 
     nice .venv/bin/python tools/light_sweep.py --tail
 
-The tail cap (light_shading.TAIL_REACH) instead: on all 8 bundled HDRIs, the lights of rung 5's
-bake that have left the levels at each roughness (the schedule, bake.light_from_levels) shaded
-with each reach (and without the cap), plus the exact single scatter of everything else, so
-again only the lights' own approximation is measured: relL2 / MRE % median / max over the
-HDRIs; then the disc over its highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its
-tail, MRE over the pixels it lights). About 4 min. `--wide-ratio R` schedules the lights with
+The widened model's tail cap (light_shading.TAIL_REACH) against the disc model: on all 8
+bundled HDRIs, the lights of rung 5's bake that have left the levels at each roughness (the
+schedule, bake.light_from_levels) shaded with each reach (and without the cap) and with the
+disc model, plus the exact single scatter of everything else, so again only the lights' own
+approximation is measured: relL2 / MRE % median / max over the HDRIs; then the disc over its
+highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its tail, MRE over the pixels it
+lights). About 4 min. `--wide-ratio R` schedules the lights with
 EnvConfig.lights_wide_ratio = R instead.
+
+    nice .venv/bin/python tools/light_sweep.py --disc-sweep
+
+The disc model's constants (light_shading.DISC_RADIUS, ASPECT_FALLOFF): the same two tables as
+--tail, one column per pair. About 4 min.
 """
 
 from __future__ import annotations
@@ -43,17 +49,19 @@ from tools.fit_lookup_mix import LIGHTS_K, LIGHTS_OVERRIDES, TRAIN, figures, lig
 
 CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
 ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
-#: (label, widen, across): the widenings of table (2).
+#: (label, shade keywords): the light models of tables (2) and (3): the widened model shipped
+#: before (with its tail cap) per widening, and the disc model (shipped).
 WIDENS = (
-    ("iso 0", 0.0, False),
-    ("iso 0.5", 0.5, False),
-    ("iso 1", 1.0, False),
-    ("iso 2", 2.0, False),
-    ("aniso 0.25", 0.25, True),
-    ("aniso 0.375", 0.375, True),
-    ("aniso 0.5", 0.5, True),
+    ("iso 0", {"model": "widened", "widen": 0.0, "widen_across": False}),
+    ("iso 0.5", {"model": "widened", "widen": 0.5, "widen_across": False}),
+    ("iso 1", {"model": "widened", "widen": 1.0, "widen_across": False}),
+    ("iso 2", {"model": "widened", "widen": 2.0, "widen_across": False}),
+    ("aniso 0.25", {"model": "widened", "widen": 0.25}),
+    ("aniso 0.375", {"model": "widened", "widen": 0.375}),
+    ("aniso 0.5", {"model": "widened", "widen": 0.5}),
+    ("disc", {}),
 )
-SHIPPED = ("aniso", light_shading.WIDEN, True)
+SHIPPED = "disc"
 F1 = (1.0, 1.0, 1.0)
 
 
@@ -66,23 +74,31 @@ def disc_table():
         for rough in (0.1, 0.15, 0.2, 0.3):
             n, v, ref, row = pr.disc_light_case(mu_o, rough)
             cells = []
-            for _, widen, across in WIDENS:
-                got = light_shading.shade(
-                    row, n, v, rough, F1, F1, widen=widen, widen_across=across
-                )[:, 0]
+            for _, kw in WIDENS:
+                got = light_shading.shade(row, n, v, rough, F1, F1, **kw)[:, 0]
                 cells.append(f"{100 * np.linalg.norm(got - ref) / np.linalg.norm(ref):.1f}")
             print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
 
 
-#: (label, tail_reach) of the --tail sweep: None = the widening alone.
-REACHES = (
-    ("no cap", None),
-    ("0", 0.0),
-    ("0.25", 0.25),
-    ("0.35", 0.35),
-    ("0.5", 0.5),
-    ("1", 1.0),
-    ("2", 2.0),
+#: (label, shade keywords) of the --tail sweep: the widened model per tail reach (None = the
+#: widening alone), then the disc model.
+REACHES = tuple(
+    (label, {"model": "widened", "tail_reach": reach})
+    for label, reach in (
+        ("no cap", None),
+        ("0", 0.0),
+        ("0.25", 0.25),
+        ("0.35", 0.35),
+        ("0.5", 0.5),
+        ("1", 1.0),
+        ("2", 2.0),
+    )
+) + (("disc", {}),)
+#: (label, shade keywords) of the --disc-sweep: the disc model's constants.
+DISC_CONSTANTS = tuple(
+    (f"radius {r:.3g}, falloff {q:g}", {"disc_radius": r, "aspect_falloff": q})
+    for r in (1.0, 1.2, float(np.sqrt(2.0)))
+    for q in (0.15, 0.25, 0.4)
 )
 TAIL_ROUGH = (0.1, 0.15, 0.2, 0.3, 0.5)
 
@@ -112,8 +128,8 @@ def scheduled_cases(env, rough_list, size=24):
         yield rough, sub, rest, ref
 
 
-def tail_sweep():
-    """The --tail tables (module docstring)."""
+def tail_sweep(models=REACHES, title="tail reach"):
+    """The --tail tables (module docstring): one column per (label, shade keywords)."""
     normals, _, _, inter = pr.probe_pixels(24)
     view = np.broadcast_to(pr.VIEW, normals.shape)
     got = {}
@@ -122,36 +138,36 @@ def tail_sweep():
             warnings.simplefilter("ignore")
             env, _ = hdri.prepare(path)
         for rough, sub, rest, ref in scheduled_cases(env, TAIL_ROUGH):
-            for label, reach in REACHES:
-                lit = light_shading.shade(sub, normals, view, rough, F1, F1, tail_reach=reach)
+            for label, kw in models:
+                lit = light_shading.shade(sub, normals, view, rough, F1, F1, **kw)
                 fig = figures(lit[inter] + rest, ref, np.ones(len(ref), bool))
                 got.setdefault((rough, label), []).append(fig)
         print(f"{os.path.basename(path)} done", file=sys.stderr, flush=True)
     print("Lights out of the levels (rung 5's schedule) + the exact rest, 8 bundled HDRIs,")
-    print("relL2 / MRE % median (max) per tail reach:")
-    print("| rough | " + " | ".join(r[0] for r in REACHES) + " |")
-    print("|---:|" + "---:|" * len(REACHES))
+    print(f"relL2 / MRE % median (max) per {title}:")
+    print("| rough | " + " | ".join(r[0] for r in models) + " |")
+    print("|---:|" + "---:|" * len(models))
     for rough in TAIL_ROUGH:
         cells = []
-        for label, _ in REACHES:
+        for label, _ in models:
             a = np.array(got[(rough, label)])
             med, mx = np.median(a, 0), a.max(0)
             cells.append(f"{med[0]:.2f} / {med[1]:.2f} ({mx[0]:.1f} / {mx[1]:.1f})")
         print(f"| {rough:g} | " + " | ".join(cells) + " |")
     print("\nA uniform 1-degree disc: relL2 % over its highlight (+-2.5 lobe widths) / MRE % over")
-    print("+-10 widths (the pixels it lights), per tail reach:")
-    print("| mu_o | rough | " + " | ".join(r[0] for r in REACHES) + " |")
-    print("|---:|---:|" + "---:|" * len(REACHES))
+    print(f"+-10 widths (the pixels it lights), per {title}:")
+    print("| mu_o | rough | " + " | ".join(r[0] for r in models) + " |")
+    print("|---:|---:|" + "---:|" * len(models))
     for mu_o in (0.35, 0.7, 0.95):
         for rough in (0.1, 0.15, 0.2, 0.3):
             n, v, ref, row = pr.disc_light_case(mu_o, rough)
             nf, vf, ref_far, row_far = pr.disc_light_case(mu_o, rough, span=10.0)
             lit = ref_far > 1e-6 * ref_far.max()
             cells = []
-            for _, reach in REACHES:
-                near = light_shading.shade(row, n, v, rough, F1, F1, tail_reach=reach)[:, 0]
+            for _, kw in models:
+                near = light_shading.shade(row, n, v, rough, F1, F1, **kw)[:, 0]
                 rel = np.linalg.norm(near - ref) / np.linalg.norm(ref)
-                far = light_shading.shade(row_far, nf, vf, rough, F1, F1, tail_reach=reach)[:, 0]
+                far = light_shading.shade(row_far, nf, vf, rough, F1, F1, **kw)[:, 0]
                 err = np.abs(far - ref_far)[lit] / (ref_far[lit] + 1e-3 * ref_far.mean())
                 cells.append(f"{100 * rel:.1f} / {100 * np.mean(err):.1f}")
             print(f"| {mu_o:g} | {rough:g} | " + " | ".join(cells) + " |", flush=True)
@@ -166,6 +182,9 @@ def main():
             ratio = float(sys.argv[sys.argv.index("--wide-ratio") + 1])
             LIGHTS_OVERRIDES["lights_wide_ratio"] = ratio
         tail_sweep()
+        return
+    if "--disc-sweep" in sys.argv[1:]:
+        tail_sweep(DISC_CONSTANTS, "disc radius (x spread) and aspect falloff")
         return
     normals, _, _, inter = pr.probe_pixels(24)
     view = np.broadcast_to(pr.VIEW, normals.shape)
@@ -182,14 +201,14 @@ def main():
             for rough in ROUGH:
                 ref = pr.single_scatter(env, normals, rough, F1, F1)[inter]
                 res = pr.single_scatter(ext.residual, normals, rough, F1, F1)[inter]
-                for label, widen, across in WIDENS + (SHIPPED,):
-                    lit = light_shading.shade(
-                        arr, normals, view, rough, F1, F1, widen=widen, widen_across=across
-                    )
+                for label, kw in WIDENS:
+                    if rough > 0.3 and label != SHIPPED:
+                        continue
+                    lit = light_shading.shade(arr, normals, view, rough, F1, F1, **kw)
                     err = 100 * np.linalg.norm(lit[inter] + res - ref) / np.linalg.norm(ref)
-                    if label == SHIPPED[0]:
+                    if label == SHIPPED:
                         per_rough.setdefault((cap, rough), []).append(err)
-                    elif rough <= 0.3:
+                    if rough <= 0.3:
                         per_widen.setdefault((cap, label), []).append(err)
         print(f"{name} done", file=sys.stderr, flush=True)
 
@@ -197,15 +216,12 @@ def main():
         return f"{np.median(v):.2f} / {np.max(v):.1f}"
 
     label = {c: "no limit" if c is None else f"{c:g} deg" for c in CAPS_DEG}
-    print(
-        f"Per spread limit and roughness (anisotropic, WIDEN {light_shading.WIDEN:g}), "
-        "relL2 median / max:"
-    )
+    print("Per spread limit and roughness (the disc model), relL2 median / max:")
     print("| lights from | " + " | ".join(f"rough {r:g}" for r in ROUGH) + " |")
     print("|---|" + "---:|" * len(ROUGH))
     for cap in CAPS_DEG:
         print(f"| {label[cap]} | " + " | ".join(cell(per_rough[(cap, r)]) for r in ROUGH) + " |")
-    print("\nPer spread limit and widening, rough 0.1-0.3, relL2 median / max:")
+    print("\nPer spread limit and light model, rough 0.1-0.3, relL2 median / max:")
     print("| lights from | " + " | ".join(w[0] for w in WIDENS) + " |")
     print("|---|" + "---:|" * len(WIDENS))
     for cap in CAPS_DEG:

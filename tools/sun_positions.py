@@ -15,14 +15,16 @@ gates: what the node group evaluates) and of the split-sum floor (the exact pref
 probe_reference.prefiltered_at) against the exact model. Prints relL2 % per position, then
 median / max.
 
---disc adds a model that is not shipped: compact lights out of every level, shaded below
-alpha = 2 rho (rho the light's angular radius from its solid angle) as a uniform disc, its
-radiance times E times the share of the lobe inside the disc (the lobe linearised about R: GGX
-slopes of width alpha map to offsets 2 m_x in the plane of incidence and 2 mu_o m_y across it;
-the disc becomes an ellipse in slope space, whose share is integrated over 16 ray directions
-with the radial CDF r^2 / (1 + r^2) of GGX slopes), blended into the widened point light by
-smoothstep(alpha / rho, 1, 2). It is then measured on the 8 bundled HDRIs too (24 px, relL2 /
-MRE %), whose small lamps and suns are a few peaked texels, not discs.
+--disc adds a model that is not shipped (the "mirror disc"; the shipped lights are
+light_shading's disc model, GGX averaged over the disc in closed form): compact lights out of
+every level, shaded below alpha = 2 rho (rho the light's angular radius from its solid angle)
+as a uniform disc, its radiance times E times the share of the lobe inside the disc (the lobe
+linearised about R: GGX slopes of width alpha map to offsets 2 m_x in the plane of incidence
+and 2 mu_o m_y across it; the disc becomes an ellipse in slope space, whose share is integrated
+over 16 ray directions with the radial CDF r^2 / (1 + r^2) of GGX slopes), blended into the
+widened point light by smoothstep(alpha / rho, 1, 2). It is then measured on the 8 bundled
+HDRIs too (24 px, relL2 / MRE %), whose small lamps and suns are a few peaked texels, not
+discs.
 """
 
 from __future__ import annotations
@@ -107,14 +109,15 @@ def _residual_table():
     return lookup_mix.load()["residual"]
 
 
-def rung5(bake, normals, mu, rough, disc=False, widen=light_shading.WIDEN):
-    """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3); widen: the lights'
-    anisotropic widening (light_shading.WIDEN as shipped)."""
+def rung5(bake, normals, mu, rough, disc=False, widen=None):
+    """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3); widen: None for the
+    shipped light model (light_shading's disc), else the widened model's widening (studies)."""
     view = np.broadcast_to(pr.VIEW, normals.shape)
     refl = 2.0 * mu[:, None] * normals - pr.VIEW[None, :]
     lights = light_shading.as_array(bake.lights)
     e = albedo_ss(mu, rough, np.ones((mu.size, 3)), np.ones((mu.size, 3)))[:, 0]
-    each = light_shading.shade(lights, normals, view, rough, F1, F1, widen=widen, each=True)
+    kw = {} if widen is None else {"model": "widened", "widen": widen}
+    each = light_shading.shade(lights, normals, view, rough, F1, F1, each=True, **kw)
     each /= e[None, :, None]
     if disc:
         rho = np.arccos(1.0 - np.maximum(lights[:, 7], 0.0) / (2.0 * np.pi))
@@ -128,9 +131,11 @@ def rung5(bake, normals, mu, rough, disc=False, widen=light_shading.WIDEN):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--disc", action="store_true", help="also the disc model (not shipped)")
+    ap.add_argument("--disc", action="store_true", help="also the mirror-disc model (not shipped)")
     ap.add_argument(
-        "--widen", type=float, default=light_shading.WIDEN, help="the lights' widening (studies)"
+        "--widen",
+        type=float,
+        help="shade the lights with the widened model (before the disc model) at this widening",
     )
     args = ap.parse_args()
     cfg = lights_config()

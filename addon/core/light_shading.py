@@ -6,39 +6,54 @@ irradiance it gives at normal incidence) and spread sigma_j (RMS angle of its po
 lights.Light.spread). Its single-scatter radiance towards v is the GGX microfacet BRDF
 (Walter 2007; height-correlated Smith, Heitz 2014) times the cosine:
 
-    L_j = D(h; alpha_x, alpha_y) G2(n.v, n.l; alpha) F(v.h; r, g) / (4 n.v) Phi_j,
+    L_j = D(h) G2(n.v, n.l; alpha) F(v.h; r, g) / (4 n.v) Phi_j,
     h = (v + l) / |v + l|
 
 zero when n.l <= 0. F is the project's Fresnel (Gulbrandsen 2014 through the approximate
-conductor formula, fresnel.fresnel_artistic). A point light is right while the lobe is much
-wider than the region; for sharper lobes the region's extent is folded into the distribution by
-widening it (Karis 2013's sphere-light idea), anisotropically: near the highlight an offset
-dl of the light direction moves h by |dl| / 2 in the plane of incidence (the plane of l and v)
-and by |dl| / (2 v.h) across it. So D is the anisotropic GGX (Burley 2012; Heitz 2014) with axes x
-in that plane and y across it (both tangent to n),
+conductor formula, fresnel.fresnel_artistic).
 
-    alpha_x^2 = alpha^2 + WIDEN sigma_j^2,
-    alpha_y^2 = alpha^2 + WIDEN sigma_j^2 / max(v.h^2, VH2_MIN)
+D is the GGX lobe convolved with the light, the light taken as a uniform disc of angular radius
+rho = DISC_RADIUS sigma (a uniform disc's RMS angle is rho / sqrt 2). In the slope space of n
+(m = tan theta_h, where GGX is P22(m) = 1 / (pi alpha^2 (1 + |m|^2 / alpha^2)^2) and
+D = P22 / (n.h)^4) the light's half vectors near the highlight fill an ellipse about the centre
+half vector h: an offset dl of the light direction moves h by |dl| / 2 in the plane of l and v
+(axis x) and by |dl| / (2 v.h) across it (axis y). For an isotropic GGX and a disc of radius^2
+b2 whose centre lies at distance^2 d2 from n the average of P22 over the disc is closed-form (the
+disc's share of the GGX measure, a spherical cap's area under the projection that makes P22 the
+uniform measure on a sphere):
 
-(each at most 1), normalised at the widened alphas (so the light's energy is kept); with
-c = l x v, its y slope is h_y^2 = (n.c)^2 (n.h)^2 / (|c|^2 - (n.c)^2) and h_x^2 = 1 - (n.h)^2 -
-h_y^2. At v.h = 1 (light behind the viewer) the two axes agree. WIDEN is chosen by measurement
-(tools/light_sweep.py prints the sweep; docs/beyond_split_sum.md); the isotropic widening of
-earlier versions is widen_across=False.
+    mean(d2, b2, a2) = (1 / (2 pi b2)) (1 + (b2 - d2 - a2) / root),
+    root = sqrt((a2 + b2 + d2)^2 - 4 b2 d2),
 
-Widening fixes the highlight's core but not its tail: away from a compact light, the lobe
-convolved with the light is the lobe itself, while the widened GGX's tail is heavier by
-alpha_x alpha_y / alpha^2 (GGX falls as alpha^2 / theta^4). So D is capped by the unwidened
-GGX at the light's representative point (Karis 2013, sphere lights): l moved towards the mirror
-direction R = 2 (n.v) n - v by at most TAIL_REACH x sigma,
+evaluated without cancellation as 2 a2 / (pi root (root + a2 + d2 - b2)) (its b2 -> 0 limit is
+the point light's P22(d)); at d = 0 it is 1 / (pi (alpha^2 + b^2)), so the old widening with
+WIDEN = 0.5 had the peak right and the profile wrong (tools/light_sweep.py).
+The ellipse is made a disc by scaling y by k, which makes GGX anisotropic (alpha, k alpha); both
+are then taken as circles of the geometric-mean radii. k interpolates between 1 (the lobe stays
+round: right for a point light and far from any light) and v.h (the light becomes round: right
+for a light much wider than the lobe):
+
+    b_x^2 = (rho / 2)^2,  w = b_x^2 / (alpha^2 + b_x^2 + ASPECT_FALLOFF |m_h|^2),  k = vh^w,
+    D = k mean(m_x^2 + k^2 m_y^2, b_x^2 k / vh, alpha^2 k) / (n.h)^4,
+    vh = sqrt(max(v.h^2, VH2_MIN)),
+
+with m_x, m_y the slope components of h (c = l x v: m_y^2 = (n.c)^2 / (|c|^2 - (n.c)^2),
+m_x^2 = (1 - (n.h)^2) / (n.h)^2 - m_y^2). Exact for a round disc at v.h = 1 and for a point light
+(spread 0); against the exact single scatter of a uniform 1-degree disc, relL2 over its
+highlight at rough 0.1 is 2.5% at mu_o 0.7 and 0.2% at 0.95 (the widened GGX: 12.4% and 9.8%;
+tools/light_sweep.py --disc-only, tests/test_light_shading.py). ASPECT_FALLOFF and
+DISC_RADIUS are measured there.
+
+model="widened" is the model shipped before (studies): D the anisotropic GGX (Burley 2012;
+Heitz 2014) widened by the spread, alpha_x^2 = alpha^2 + WIDEN sigma^2 in the plane,
+alpha_y^2 = alpha^2 + WIDEN sigma^2 / max(v.h^2, VH2_MIN) across (each at most 1;
+widen_across=False: isotropic), capped by the unwidened GGX at the light's representative point
+(Karis 2013, sphere lights) so that its tail is the lobe's own:
 
     D = min(D_widened(h), D(h'; alpha)),  h' = normalize(v + l'),
     l' = normalize(l + t c_R),  c_R = max(l.R, 0) R - l,  t = min(1, TAIL_REACH sigma / |c_R|)
 
-(l' = l when l is more than 90 degrees from R). Within the light's reach of R the point lobe at
-l' is its peak and the widened D stays; beyond it the cap is the point light's own tail, a
-little closer to R. TAIL_REACH is measured (tools/light_sweep.py); tail_reach=None is the
-widening alone (before the cap; studies).
+(tail_reach=None: the widening alone).
 
 Lights scheduled by roughness (bake.EnvConfig.lights_wide_deg): a light j is taken out of the
 specular levels from level index m_j on (its "from level"; 0 for a compact light, taken out of
@@ -57,14 +72,26 @@ import numpy as np
 from . import ggx
 from .fresnel import fresnel_artistic
 
-#: alpha_x^2 = alpha^2 + WIDEN sigma_j^2 (measured: tools/light_sweep.py).
+#: The light's disc radius rho = DISC_RADIUS x its spread sigma: a uniform disc
+#: (tools/light_sweep.py measured 1, 1.2 and sqrt 2 on the bundled HDRIs' lights: sqrt 2 best).
+DISC_RADIUS = float(np.sqrt(2.0))
+#: w = b^2 / (alpha^2 + b^2 + ASPECT_FALLOFF |m_h|^2): how soon, away from the light, the
+#: ellipse's frame gives way to the round lobe's (measured: tools/light_sweep.py --disc-only).
+ASPECT_FALLOFF = 0.25
+#: The light models of shade(): "disc" (shipped) and "widened" (before; studies).
+MODELS = ("disc", "widened")
+#: model="widened": alpha_x^2 = alpha^2 + WIDEN sigma^2 (measured: tools/light_sweep.py).
 WIDEN = 0.375
-#: Floor of (v.h)^2 in the across-plane widening (grazing half angles).
+#: Floor of (v.h)^2 in the across-plane stretch (grazing half angles).
 VH2_MIN = 0.05
 #: Floor of |c|^2 - (n.c)^2 in h_y^2 (c = l x v; the light behind the viewer).
 CROSS2_MIN = 1e-12
-#: The tail cap's representative point moves l towards R by at most TAIL_REACH x sigma
-#: (measured: tools/light_sweep.py).
+#: Floor of (n.h)^2 in the slopes (half vectors at the horizon) and of the closed form's
+#: denominators (float32-safe, as in the node group).
+NH2_MIN = 1e-12
+DISC_FLOOR = 1e-30
+#: model="widened": the tail cap's representative point moves l towards R by at most
+#: TAIL_REACH x sigma (measured: tools/light_sweep.py).
 TAIL_REACH = 0.25
 #: Floor of |c_R| in the representative point (l on the line of R).
 REACH_MIN = 1e-12
@@ -101,26 +128,61 @@ def as_array(lights):
     return arr
 
 
-def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
-    """D of light direction d (3,) at the pixels, sr^-1: the anisotropic widening of the module
-    docstring (across=False: isotropic, alpha'^2 = alpha^2 + widen spread^2)."""
-    a2, grow = np.square(alpha), widen * spread * spread
-    ax2 = np.minimum(a2 + grow, 1.0)
-    if not across:
-        return ggx.ndf(nh, np.sqrt(ax2))
-    ay2 = np.minimum(a2 + grow / np.maximum(vh * vh, VH2_MIN), 1.0)
+def _slopes(n, view, d, nh):
+    """(n.h^2, m_x^2, m_y^2): the half vector's squared cosine and slope components in the plane
+    of light d (3,) and v (x) and across it (y), per pixel."""
     c = np.cross(d[None, :], view)
     nc = np.sum(n * c, -1)
     nh2 = np.square(np.clip(nh, 0.0, 1.0))
     hy2 = nc * nc * nh2 / np.maximum(np.sum(c * c, -1) - nc * nc, CROSS2_MIN)
     hx2 = np.maximum(1.0 - nh2 - hy2, 0.0)
+    return nh2, hx2, hy2
+
+
+def disc_mean(d2, b2, a2):
+    """Mean over a disc (radius^2 b2, centre at squared distance d2 from the origin) of the
+    isotropic slope-space GGX density 1 / (pi a2 (1 + r^2 / a2)^2); a2 > 0. The module
+    docstring's closed form, in the branch without cancellation on each side of p = b2."""
+    d2, b2, a2 = (np.asarray(x, np.float64) for x in (d2, b2, a2))
+    p = a2 + d2
+    root = np.sqrt(np.maximum(np.square(p + b2) - 4.0 * b2 * d2, DISC_FLOOR))
+    outside = 2.0 * a2 / (np.pi * root * np.maximum(root + p - b2, DISC_FLOOR))
+    inside = (root + b2 - p) / (2.0 * np.pi * np.maximum(b2, DISC_FLOOR) * root)
+    return np.where(p >= b2, outside, inside)
+
+
+def disc_ndf(n, view, d, nh, vh, alpha, spread, radius=DISC_RADIUS, aspect_falloff=ASPECT_FALLOFF):
+    """D of a uniform disc light (direction d (3,), RMS angle spread) at the pixels, sr^-1: GGX
+    averaged over the light's half vectors (module docstring; radius, aspect_falloff: studies)."""
+    a2 = np.square(alpha)
+    bx2 = np.square(0.5 * radius * spread)
+    vhc = np.sqrt(np.maximum(vh * vh, VH2_MIN))
+    nh2, hx2, hy2 = _slopes(n, view, d, nh)
+    nh2s = np.maximum(nh2, NH2_MIN)
+    mx2, my2 = hx2 / nh2s, hy2 / nh2s
+    k = vhc ** (bx2 / (a2 + bx2 + aspect_falloff * (mx2 + my2)))
+    mean = disc_mean(mx2 + k * k * my2, bx2 * k / vhc, a2 * k)
+    return np.where(nh > 0.0, k * mean / np.square(nh2s), 0.0)
+
+
+def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
+    """model="widened": D of light direction d (3,) at the pixels, sr^-1, the anisotropic
+    widening of the module docstring (across=False: isotropic, alpha'^2 = alpha^2 + widen
+    spread^2)."""
+    a2, grow = np.square(alpha), widen * spread * spread
+    ax2 = np.minimum(a2 + grow, 1.0)
+    if not across:
+        return ggx.ndf(nh, np.sqrt(ax2))
+    ay2 = np.minimum(a2 + grow / np.maximum(vh * vh, VH2_MIN), 1.0)
+    nh2, hx2, hy2 = _slopes(n, view, d, nh)
     q = hx2 / ax2 + hy2 / ay2 + nh2
     return np.where(nh > 0.0, 1.0 / (np.pi * np.sqrt(ax2 * ay2) * q * q), 0.0)
 
 
 def tail_cap(n, view, refl, d, alpha, spread, reach=TAIL_REACH):
-    """(P,) the unwidened GGX D at the representative point of light d (3,), sr^-1: the cap
-    of the widened D (module docstring); refl (P, 3) the mirror directions 2 (n.v) n - v."""
+    """model="widened": (P,) the unwidened GGX D at the representative point of light d (3,),
+    sr^-1, the cap of the widened D (module docstring); refl (P, 3) the mirror directions
+    2 (n.v) n - v."""
     c_r = np.maximum(refl @ d, 0.0)[:, None] * refl - d[None, :]
     t = np.minimum(1.0, reach * spread / np.maximum(np.linalg.norm(c_r, axis=-1), REACH_MIN))
     moved = d[None, :] + t[:, None] * c_r
@@ -142,13 +204,18 @@ def shade(
     each=False,
     widen_across=True,
     tail_reach=TAIL_REACH,
+    model="disc",
+    disc_radius=DISC_RADIUS,
+    aspect_falloff=ASPECT_FALLOFF,
 ):
     """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
     (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
     gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated.
-    widen_across=False: the isotropic widening (before the anisotropic one; studies);
-    tail_reach: the tail cap's TAIL_REACH; None: the widening alone, without the cap (before
-    it; studies)."""
+    model: "disc" (shipped; disc_radius, aspect_falloff: its constants, for studies) or
+    "widened" (before; studies), whose options are widen, widen_across (False: the isotropic
+    widening) and tail_reach (the tail cap's TAIL_REACH; None: the widening alone)."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
     lights = as_array(lights)
     n = np.asarray(normals, np.float64)
     v = np.asarray(view, np.float64)
@@ -171,9 +238,12 @@ def shade(
         h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
         nh = np.sum(n * h, -1)
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
-        dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
-        if tail_reach is not None:
-            dist = np.minimum(dist, tail_cap(n, v, refl, d, alpha, spread, tail_reach))
+        if model == "disc":
+            dist = disc_ndf(n, v, d, nh, vh, alpha, spread, disc_radius, aspect_falloff)
+        else:
+            dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
+            if tail_reach is not None:
+                dist = np.minimum(dist, tail_cap(n, v, refl, d, alpha, spread, tail_reach))
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
         f = fresnel_artistic(vh[:, None], r, g)
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)
