@@ -12,7 +12,7 @@ Then prints, per test HDRI and roughness (rows and points between rows), single-
 / MRE of: the plain lookup along R, the fitted mixture, lights + plain lookup, lights + fitted
 mixture (all with the baked levels, so the bake's own error is included). About 10-15 min on
 the 2-core machine; --eval-only about 2 min. The options --k, --lights, --wide-deg,
---wide-ratio, --compact-ratio, --rows and --beam are for the experiments of
+--wide-ratio, --compact-ratio, --rows, --beam and --exact-lights are for the experiments of
 docs/beyond_split_sum.md; which compact regions are lights at every roughness and how they are
 widened is measured by tools/light_sweep.py.
 """
@@ -36,6 +36,7 @@ from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
+from addon.core.env import lights as env_lights  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 
 TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
@@ -70,12 +71,30 @@ class Scene:
         self._each = {}
 
     def each_light(self, rough):
-        """(L, P, 3) every light's exact single scatter (F = 1) at the pixels' roughness."""
+        """(L, P, 3) every light's single scatter (F = 1) at the pixels' roughness, as shaded
+        (light_shading.shade); with EXACT_LIGHTS the exact single scatter of each light's
+        excess radiance (probe_reference.single_scatter), which no light model reaches."""
         if rough not in self._each:
-            self._each[rough] = light_shading.shade(
-                self.lights, self.normals, self.view, rough, F1, F1, each=True
-            )
+            if EXACT_LIGHTS:
+                self._each[rough] = self._exact_lights(rough)
+            else:
+                self._each[rough] = light_shading.shade(
+                    self.lights, self.normals, self.view, rough, F1, F1, each=True
+                )
         return self._each[rough]
+
+    def _exact_lights(self, rough):
+        cfg = lights_config()
+        ext = env_lights.extract_lights(
+            self.env, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_wide_deg)
+        )
+        got = np.array([li.direction for li in ext.lights]).reshape(-1, 3)
+        if not np.allclose(got, self.lights[: len(ext.lights), :3]):
+            raise RuntimeError("the extraction's lights are not the bake's")
+        out = np.zeros((self.lights.shape[0],) + self.normals.shape)
+        for j, excess in enumerate(ext.excess):
+            out[j] = pr.single_scatter(excess, self.normals, rough, F1, F1)
+        return out
 
     def mix(self, which, rough=None):
         """level_mix(x, d) of the whole bake; for "residual" the lit bake's levels plus, over
@@ -173,6 +192,9 @@ def figures(a, b, interior):
 
 #: EnvConfig fields the command line overrides (experiments: --wide-deg, --wide-ratio, ...).
 LIGHTS_OVERRIDES = {}
+#: --exact-lights: the lights' exact single scatter instead of their model (what the residual's
+#: lookups leave when the lights are perfect).
+EXACT_LIGHTS = False
 
 
 def lights_config():
@@ -235,11 +257,18 @@ def main():
     ap.add_argument("--lights", type=int, help="lights per bake (default env.bake.DEFAULT_LIGHTS)")
     ap.add_argument("--eval-rough", help="roughnesses of the held-out table (default EVAL_ROUGH)")
     ap.add_argument(
+        "--exact-lights",
+        action="store_true",
+        help="shade the lights by the exact single scatter of their excess radiance (studies: "
+        "what the residual's lookups leave when the light model is perfect)",
+    )
+    ap.add_argument(
         "--eval-hdris",
         help="HDRIs of the evaluation table (default TEST; a TRAIN one is in sample for the fit)",
     )
     args = ap.parse_args()
-    global LIGHTS_OVERRIDES, EVAL_ROUGH, TEST
+    global LIGHTS_OVERRIDES, EVAL_ROUGH, TEST, EXACT_LIGHTS
+    EXACT_LIGHTS = args.exact_lights
     if args.eval_hdris:
         TEST = tuple(args.eval_hdris.split(","))
     if args.wide_deg is not None:
