@@ -236,3 +236,33 @@ def test_the_shipped_tables_are_parsed_once_per_version_of_the_file(monkeypatch,
     sn.lookup_widths("lights")
     assert len(calls) == 2
     sn._TABLE_FACTS.clear()
+
+
+def test_a_bake_without_the_wide_levels_a_rough_materials_lookups_read_asks_for_a_rebake():
+    """The fitted rungs read the specular levels at s x roughness (lookup_widths: up to 2 x),
+    so a rough material needs the levels above rough 1. A bake stored before they existed (its
+    plan keeps the first 14 levels, up to rough 1) lacks them, and the node group would clamp
+    those lookups to its last level without a word: uncovered names the material for the
+    fitted rungs, and not for the one-lookup rungs, which read the material's own roughness.
+    Every bake covers the materials it was planned for, whatever their roughness."""
+    full = sn.plan_bake([])
+    old = sn.BakePlan.from_json({**full.to_json(), "specular_keep": list(range(14))})
+    s_min, s_max = sn.lookup_widths()
+    assert s_max > 1.0  # the shipped tables read wider than the material's roughness
+    rough = [M("gold", roughness=0.8, **GOLD)]
+    msgs = sn.uncovered(old, rough)
+    assert len(msgs) == 1 and "gold" in msgs[0] and "lookups read" in msgs[0], msgs
+    fitted = sn.uncovered(old, rough, lookup="fitted")
+    assert len(fitted) == 1 and "'fitted' rung's lookups read" in fitted[0], fitted
+    assert sn.uncovered(old, rough, lookup="reflection") == []
+    assert sn.uncovered(full, rough) == []
+    # a material whose widest lookup stays at or below rough 1 is covered by the old bake
+    assert sn.uncovered(old, [M("gold", roughness=1.0 / s_max, **GOLD)]) == []
+    for r in (0.0, 0.1, 0.25, 0.45, 0.66, 0.8, 1.0):
+        mats = [M("gold", roughness=r, **GOLD)]
+        for lookup in ("lights", "fitted", "reflection"):
+            assert sn.uncovered(sn.plan_bake(mats, lookup=lookup), mats, lookup=lookup) == []
+    # planned for smoother materials: the kept wide levels stop at s_max x 0.6
+    planned = sn.plan_bake([M("gold", roughness=0.6, **GOLD)])
+    later = [M("gold", roughness=0.9, **GOLD)]
+    assert any("lookups read" in m for m in sn.uncovered(planned, later))

@@ -386,8 +386,8 @@ def bake_coverage(scene, world=None, materials=None):
     if plan is None:
         return out
     mats = scene_materials(scene) if materials is None else materials
-    lights = layout is not None and specs.group_lookup(layout) == "lights"
-    return out + scene_needs.uncovered(plan, mats, lights=lights)
+    lookup = specs.group_lookup(layout) if layout is not None else scene_needs.DEFAULT_LOOKUP
+    return out + scene_needs.uncovered(plan, mats, lights=lookup == "lights", lookup=lookup)
 
 
 def cycles_warnings(scene, layout):

@@ -308,12 +308,16 @@ def _names(mats):
     return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
 
-def uncovered(baked, materials, base=DEFAULT, lights=False):
+def uncovered(baked, materials, base=DEFAULT, lights=False, lookup=DEFAULT_LOOKUP):
     """What the current materials need that the bake `baked` (a BakePlan) lacks: a list of
     messages, empty when the bake covers them (then the node group's lookups are the full
     bake's). Used by the world and material panels when an artist changes a material after
     the bake: e.g. a diffuse albedo on a scene baked all-metal (no Q) renders without its
-    diffuse term until the world is baked again.
+    diffuse term until the world is baked again. `lookup`: the group's rung, whose lookups read
+    the specular levels at s x roughness (lookup_widths), so a material needs the levels that
+    plan_bake would keep for it: a bake made before the levels above rough 1 existed, or one
+    planned for smoother materials, lacks the wide levels a rough material's fitted lookups
+    read (the node group would clamp them to the last kept level).
 
     No Imageworks material: nothing is needed (an empty list).
     """
@@ -324,12 +328,21 @@ def uncovered(baked, materials, base=DEFAULT, lights=False):
     out = []
     spec_nodes = prefilter.level_roughness(base.specular_levels)
     lo, hi = need.rough_range
-    who = [m for m in mats if not _inside(m, baked, base)]
+    widths = lookup_widths(lookup)
+    who = [m for m in mats if not _inside(m, baked, base, widths)]
     if who:
         have = _span([spec_nodes[i] for i in baked.specular_keep])
+        reads = (
+            ""
+            if widths == (1.0, 1.0)
+            else (
+                f" (the {lookup!r} rung's lookups read levels at {widths[0]:g}..{widths[1]:g} x "
+                "roughness)"
+            )
+        )
         out.append(
-            f"roughness {lo:.3g}..{hi:.3g} used ({_names(who)}), the bake covers {have}: "
-            "rebake the world"
+            f"roughness {lo:.3g}..{hi:.3g} used ({_names(who)}), the bake covers "
+            f"{have}{reads}: rebake the world"
         )
     free = base.lights_free_rough
     above = free_pixels_above(free) if free is not None else 1.0
@@ -357,10 +370,12 @@ def uncovered(baked, materials, base=DEFAULT, lights=False):
     return out
 
 
-def _inside(m, baked, base):
-    """Whether material m's roughness lies between kept specular and M levels of `baked`."""
+def _inside(m, baked, base, widths=(1.0, 1.0)):
+    """Whether the specular levels material m's lookups read (at widths (s_min, s_max) x its
+    roughness, as plan_bake keeps them) and the M levels of its roughness are kept in
+    `baked`."""
     lo, hi = _range([m.roughness])
-    spec = bracket(prefilter.level_roughness(base.specular_levels), lo, hi)
+    spec = bracket(prefilter.level_roughness(base.specular_levels), lo * widths[0], hi * widths[1])
     mult = bracket(base.multiple_rough, lo, hi)
     return set(spec) <= set(baked.specular_keep) and set(mult) <= set(baked.multiple_keep)
 
