@@ -56,6 +56,14 @@ def _pow(a, b):
     return np.where(ok & np.isfinite(out), out, 0.0)
 
 
+def _log(a, b):
+    """Blender's Math LOGARITHM: log(a) / log(b), 0 unless a > 0 and b > 0 (GLSL and SVM)."""
+    ok = (a > 0) & (b > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = _safe_div(np.log(np.where(ok, a, 1.0)), np.log(np.where(ok, b, 2.0)))
+    return np.where(ok, out, 0.0)
+
+
 MATH = {
     "ADD": lambda a, b, c: a + b,
     "SUBTRACT": lambda a, b, c: a - b,
@@ -73,6 +81,7 @@ MATH = {
     "FRACT": lambda a, b, c: a - np.floor(a),
     "WRAP": _wrap,
     "ARCTAN2": lambda a, b, c: np.arctan2(a, b),
+    "LOGARITHM": lambda a, b, c: _log(a, b),
     "ARCSINE": lambda a, b, c: np.where(np.abs(a) <= 1.0, np.arcsin(np.clip(a, -1, 1)), 0.0),
 }
 

@@ -6,13 +6,16 @@ its own (r, g)):
   F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg))  (THEORY 2.3; F_avg from luts/F_avg)
   D0   = D0(mu, rough, r)                         luts/D0, trilinear (two r slices)
 Basis, Basis A: U_0..2 and U_3 at (mu, rough), looked up once for all channels.
+F_avg and the E_F coefficients are read at (r, y), y = the edge-tint coordinate
+ln(n_max / n) / ln(n_max / n_min) of addon/core/fresnel.tint_coordinate (along g both jump
+within 1 - g ~ (1 - r)^2 of g = 1, where measured metals' red channels sit).
 """
 
 from . import bilerp, lut_taps
 from ._spec import Graph
 
 NAME = ".IW Channel"
-VERSION = 1
+VERSION = 2  # 2: the tables' edge-tint coordinate
 
 
 def bilinear(g, key, taps, label=""):
@@ -46,6 +49,27 @@ def table_taps(g, x, y, shape, offset_x=0.0, count_x=None, width=None):
     )
 
 
+#: addon.core.fresnel.R_MAX: n_max = inf at r = 1.
+R_MAX = 1.0 - 1e-6
+#: Base of the Math node's LOGARITHM for the natural logarithm.
+E = 2.718281828459045
+
+
+def tint_coordinate(g, r, gt):
+    """y = ln(n_max / n) / ln(n_max / n_min) with n = n_min + (1 - g) (n_max - n_min),
+    n_min = (1 - r) / (1 + r), n_max = (1 + sqrt r) / (1 - sqrt r), r <= R_MAX: the node form of
+    addon.core.fresnel.tint_coordinate (y = 0 where the range is empty, r = 0: the tables do not
+    depend on g there). Both logarithms' arguments are >= 1."""
+    rc = g.math("MINIMUM", r, R_MAX)
+    s = g.math("SQRT", rc)
+    hi = g.math("DIVIDE", g.math("ADD", 1.0, s), g.math("SUBTRACT", 1.0, s))
+    lo = g.math("DIVIDE", g.math("SUBTRACT", 1.0, rc), g.math("ADD", 1.0, rc))
+    n = g.math("MULTIPLY_ADD", g.math("SUBTRACT", 1.0, gt), g.math("SUBTRACT", hi, lo), lo)
+    top = g.math("LOGARITHM", g.math("DIVIDE", hi, n), E)
+    span = g.math("LOGARITHM", g.math("DIVIDE", hi, lo), E)
+    return g.math("DIVIDE", top, span, label="edge-tint coordinate")
+
+
 def build(lut_shapes):
     g = Graph(NAME, VERSION, "Per-channel E_F, F_ms and D0 from the tables")
     r = g.add_input("R", "float", "Reflectivity of this channel, in [0, 1]", default=0.5)
@@ -64,11 +88,12 @@ def build(lut_shapes):
     g.add_output("Fms", "float", "Multiple-scattering Fresnel factor F_ms")
     g.add_output("D0", "float", "D0(mu, rough, r): albedo of the g = 0 specular")
 
-    rg = table_taps(g, r, gt, lut_shapes["EF_coeff"])
+    y = tint_coordinate(g, r, gt)
+    rg = table_taps(g, r, y, lut_shapes["EF_coeff"])
     v_col, v_a = bilinear(g, "lut:EF_coeff", rg, "V")
     g.set_output("EF", g.math("MULTIPLY_ADD", basis_a, v_a, g.vmath("DOT_PRODUCT", basis, v_col)))
 
-    fa_taps = table_taps(g, r, gt, lut_shapes["F_avg"])
+    fa_taps = table_taps(g, r, y, lut_shapes["F_avg"])
     fa_col, _ = bilinear(g, "lut:F_avg", fa_taps, "F_avg")
     f_avg = g.separate_color(fa_col)[0]
     num = g.math("MULTIPLY", g.math("MULTIPLY", f_avg, f_avg), e_avg)

@@ -62,8 +62,17 @@ def test_a_planted_mixture_is_found_again():
     assert rss < 1e-10 * yy
     order = [PLANTED.index(tuple(k)) for k in keys.tolist()]
     covered = lookup_mix.covered_nodes(cases)
-    want = np.broadcast_to(np.array(WEIGHTS)[order], (int(covered.sum()), 3))
-    np.testing.assert_allclose(weights[covered], want, atol=1e-6)
+    want = np.broadcast_to(np.array(WEIGHTS)[order], (len(covered), 3))
+    # Where pixels pin a node down (hat mass >= 50 pixels: mu 0.5-1) the weights come back to
+    # 1e-6. The first covered node (mu 0.375) rests on a hat mass of 9 pixels, where the three
+    # lookups differ little: the Gram-matrix solve (normal equations, a 1e-12 ridge and the sum
+    # penalty) returns them to 4e-6 on one OpenBLAS build and < 1e-6 on another, at a residual of
+    # 5e-16 yy either way, so there the bound is 1e-4 (a wrong weight is off by > 1e-2).
+    mass = sum(lookup_mix.hat(c.mu[c.interior], lookup_mix.MU_NODES).sum(0) for c in cases)
+    firm = mass >= 50.0
+    assert firm.sum() >= 4 and np.all(covered[firm])
+    np.testing.assert_allclose(weights[firm], want[firm], atol=1e-6)
+    np.testing.assert_allclose(weights[covered], want[covered], atol=1e-4)
     greedy_keys, _, greedy_rss, _ = lookup_mix.fit_row(cases, ROUGH, k=3, beam=1)
     assert sorted(map(tuple, greedy_keys.tolist())) != sorted(PLANTED)
     assert greedy_rss > 1e-6 * yy

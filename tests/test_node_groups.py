@@ -15,6 +15,7 @@ import pytest
 import node_groups
 from addon.core import ef_basis, luts, node_images, split_model
 from addon.core.env.equirect import sample_bilinear
+from addon.core.fresnel import tint_coordinate
 from addon.core.quadrature import seeded_rng
 from node_groups import _eval, _spec, imageworks_ibl
 
@@ -85,8 +86,9 @@ def table_model(
     e = ef_basis.bilinear_nodes(arrays["ggx_E"], mu, rough_p)[:, 0]
     e_avg = ef_basis.bilinear_nodes(arrays["ggx_E_avg"], rough_p, 0.0)[:, 0]
     e_f = np.stack([ef_basis.evaluate(basis, mu, rough_p, r[:, c], g[:, c]) for c in range(3)], -1)
+    y = tint_coordinate(r, g)  # F_avg's rows: the edge-tint coordinate (luts.py)
     f_avg = np.stack(
-        [ef_basis.bilinear_nodes(arrays["F_avg"], r[:, c], g[:, c])[:, 0] for c in range(3)], -1
+        [ef_basis.bilinear_nodes(arrays["F_avg"], r[:, c], y[:, c])[:, 0] for c in range(3)], -1
     )
     f_ms = f_avg**2 * e_avg[:, None] / (1 - f_avg * (1 - e_avg[:, None]))
     n_r = manifest["tables"]["D0"]["slices"]["axis"]["count"]
@@ -185,12 +187,14 @@ def test_conventional_variant(setup):
     np.testing.assert_allclose(got, want, rtol=SAME_MODEL_RTOL, atol=1e-12)
 
 
-#: Tables vs exact albedos, relative to the radiance. Measured at mu_o >= 0.05: max 1.9e-2, mean
-#: 3.4e-3 (gold-like), <= 3.8e-3 max for the others; sources: the rank-4 E_F basis (`python -m
-#: addon bench fresnel`: max 0.82 %, mean 0.056 % over random materials) and the bilinear
-#: 32 x 32 E table (up to 7e-3 absolute near grazing), which (1 - E) F_ms amplifies.
-CORE_RTOL = 3e-2
-CORE_MEAN_RTOL = 8e-3
+#: Tables vs exact albedos, relative to the radiance. Measured at mu_o >= 0.05: max 3.2e-3, mean
+#: 1.1e-3 (semiconductor), max 2.8e-3, mean 4.3e-4 (gold-like); sources: the rank-4 E_F basis
+#: (`python -m addon bench fresnel`) and the bilinear tables. Before F_avg and the E_F
+#: coefficients were read at the edge-tint coordinate (addon/core/fresnel.tint_coordinate) the
+#: gold-like case (g 0.998) read max 1.9e-2, mean 3.4e-3: F_avg along g errs by up to 1e-2 next
+#: to g = 1, and (1 - E) F_ms amplifies it (tests/test_tables.py).
+CORE_RTOL = 6e-3
+CORE_MEAN_RTOL = 2e-3
 
 
 @pytest.mark.parametrize("name", sorted(MATERIALS))
@@ -498,9 +502,13 @@ def test_default_rung_resolves_to_what_the_layout_supports():
     bake, images, layout = _lit_setup()
     n, v = random_points(30, seed=3)
     base, refl, tint, rough = MATERIALS["gold"]
-    got = run_spec(imageworks_ibl.build(layout), images, n, v, base, refl, tint, rough)
-    want = run_spec(imageworks_ibl.build(layout, lookup="lights"), images, n, v, *MATERIALS["gold"])
-    np.testing.assert_array_equal(got["Color"], want["Color"])
+    default, lights = imageworks_ibl.build(layout), imageworks_ibl.build(layout, lookup="lights")
+    assert default.to_data() == lights.to_data()
+    got = run_spec(default, images, n, v, base, refl, tint, rough)
+    want = run_spec(lights, images, n, v, *MATERIALS["gold"])
+    # Not bit-equal: numpy's vectorised reductions may round differently between two arrays'
+    # memory alignments (measured 3e-16 relative, in about one run of three).
+    np.testing.assert_allclose(got["Color"], want["Color"], rtol=1e-12)
 
 
 def test_default_layout_has_the_shipped_table_shapes():

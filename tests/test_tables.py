@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import TABLE_TOL
 
-from addon.core import albedo, exr, luts, reference
+from addon.core import albedo, ef_basis, exr, fresnel, luts, reference
 from addon.core import kulla_conty as kc
 
 LUT_DIR = luts.default_lut_dir()
@@ -90,11 +90,58 @@ def test_E_avg_against_an_independent_average(shipped):
 
 def test_F_avg_against_simpson(shipped):
     arrays, _ = shipped
-    fa = arrays["F_avg"][..., 0]  # [g, r]
-    ax_g, ax_r = luts.axis(fa.shape[0]), luts.axis(fa.shape[1])
-    for jg in (0, 5, 17, fa.shape[0] - 1):
+    fa = arrays["F_avg"][..., 0]  # [y, r]: rows at the edge-tint coordinate
+    ax_y, ax_r = luts.axis(fa.shape[0]), luts.axis(fa.shape[1])
+    for jy in (0, 5, 17, fa.shape[0] - 1):
         for ir in (0, 9, 22, fa.shape[1] - 1):
-            assert abs(fa[jg, ir] - reference.f_avg_simpson(ax_r[ir], ax_g[jg])) <= TABLE_TOL
+            g = fresnel.tint_from_coordinate(ax_r[ir], ax_y[jy])
+            assert abs(fa[jy, ir] - reference.f_avg_simpson(ax_r[ir], g)) <= TABLE_TOL
+
+
+def hard_tints(n=4000, seed=4):
+    """(r, g) over the whole square, half of them with 1 - g log-uniform in [1e-6, 1] (where
+    measured metals' red channels sit: 1 - g ~ 1e-3), plus g = 1 exactly and the presets."""
+    from addon.presets import load_presets
+
+    rng = np.random.default_rng(seed)
+    r = rng.uniform(0.0, 1.0, n)
+    g = np.concatenate(
+        [rng.uniform(0.0, 1.0, n // 2), 1.0 - 10.0 ** rng.uniform(-6, 0, n - n // 2)]
+    )
+    g[:50] = 1.0
+    presets = load_presets().values()
+    r = np.concatenate([r] + [np.asarray(p.reflectivity) for p in presets])
+    g = np.concatenate([g] + [np.asarray(p.edgetint) for p in presets])
+    return r, g
+
+
+def test_F_avg_interpolates_to_1e_3_near_edgetint_1(shipped):
+    """Bilinear F_avg at (r, tint_coordinate(r, g)) is within 1e-3 of the exact F_avg everywhere,
+    next to g = 1 too. Along g itself a 32 x 32 table errs by up to 1.0e-2 there (F_avg jumps
+    within 1 - g ~ (1 - r)^2 of g = 1), which (1 - E) F_ms amplifies (1 + E_avg) / E_avg times:
+    1.6 % relative L2 for copper at rough 1 (docs/tables.md)."""
+    arrays, _ = shipped
+    r, g = hard_tints()
+    exact = albedo.f_avg(r, g)
+    got = ef_basis.bilinear_nodes(arrays["F_avg"], r, fresnel.tint_coordinate(r, g))[:, 0]
+    assert np.abs(got - exact).max() < 1e-3
+    # The same table size along g itself: the error this coordinate removes.
+    ax = luts.axis(arrays["F_avg"].shape[0])
+    rr, gg = np.meshgrid(ax, ax, indexing="xy")
+    along_g = ef_basis.bilinear_nodes(albedo.f_avg(rr, gg)[..., None], r, g)[:, 0]
+    assert np.abs(along_g - exact).max() > 5e-3
+
+
+def test_the_edge_tint_coordinate_is_monotone_and_inverts(shipped):
+    r, g = hard_tints(seed=5)
+    y = fresnel.tint_coordinate(r, g)
+    assert np.all((y >= 0) & (y <= 1))
+    np.testing.assert_allclose(fresnel.tint_from_coordinate(r, y), g, atol=1e-9)
+    gs = np.linspace(0, 1, 101)
+    for rv in (1e-8, 0.04, 0.5, 0.95, 1.0):
+        ys = fresnel.tint_coordinate(np.full_like(gs, rv), gs)
+        assert np.all(np.diff(ys) >= 0) and ys[0] == 0.0 and abs(ys[-1] - 1.0) < 1e-12, rv
+    assert fresnel.tint_coordinate(0.0, 0.3) == 0.3  # empty range: y = g
 
 
 def test_D0_against_an_independent_quadrature(shipped):

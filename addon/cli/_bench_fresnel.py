@@ -49,13 +49,20 @@ def sample_points(n, seed=7):
     return mu, rough, r, g
 
 
-def run(args, progress):
-    n = 300 if args.quick else 2000
-    mu, rough, r, g = sample_points(n)
-    progress(f"exact E_F at {n} random points")
+def metal_points(n, seed=8):
+    """Points where measured metals' channels sit: r in [0.5, 0.999], 1 - g log-uniform in
+    [1e-5, 1e-1] (gold's preset red: r 0.967, g 0.9992), where F jumps along g."""
+    rng = seeded_rng(seed)
+    mu = rng.uniform(0.05, 1.0, n)
+    rough = rng.uniform(0.05, 1.0, n)
+    r = rng.uniform(0.5, 0.999, n)
+    g = 1.0 - 10.0 ** rng.uniform(-5.0, -1.0, n)
+    return mu, rough, r, g
+
+
+def _table(mu, rough, r, g, progress):
+    progress(f"exact E_F at {mu.size} points")
     exact = albedo.albedo_ss(mu, rough, r, g)
-    print(f"E_F error against exact quadrature, {n} seeded points, mu, rough in [0.05, 1],")
-    print("r in [0.02, 0.95], g in [0, 1]; relative error = |a - b| / b")
     print(f"{'method':12s} {'max abs':>9s} {'rms abs':>9s} {'max rel':>9s} {'mean rel':>9s}")
     for name, est in candidates(mu, rough, r, g).items():
         err = np.abs(est - exact)
@@ -64,4 +71,13 @@ def run(args, progress):
             f"{name:12s} {err.max():9.2e} {np.sqrt(np.mean(err**2)):9.2e} "
             f"{rel.max():9.2e} {rel.mean():9.2e}"
         )
+
+
+def run(args, progress):
+    n = 300 if args.quick else 2000
+    print(f"E_F error against exact quadrature, {n} seeded points, mu, rough in [0.05, 1],")
+    print("r in [0.02, 0.95], g in [0, 1]; relative error = |a - b| / b")
+    _table(*sample_points(n), progress)
+    print(f"\nthe same at {n} metal-like points: r in [0.5, 0.999], 1 - g in [1e-5, 1e-1]")
+    _table(*metal_points(n), progress)
     return 0

@@ -95,12 +95,10 @@ def run(args, progress):
     e_avg_tab = tables["ggx_E_avg"][0][0, :: 4 if not args.quick else 8, 0]
     rows.append(("ggx_E_avg", max_abs(e_avg_tab, e_avg_ref), e_avg_ref.size))
     rg = rng.random((64, 2))
-    fa_ref = reference.f_avg_simpson(
-        baker.r[(rg[:, 0] * (cfg.n_r - 1)).astype(int)],
-        baker.g[(rg[:, 1] * (cfg.n_g - 1)).astype(int)],
-    )
     ri = (rg[:, 0] * (cfg.n_r - 1)).astype(int)
     gi = (rg[:, 1] * (cfg.n_g - 1)).astype(int)
+    node_r, node_g = baker.f_avg_nodes()  # rows at the edge-tint coordinate (luts.py)
+    fa_ref = reference.f_avg_simpson(node_r[ri, gi], node_g[ri, gi])
     fa_tab = tables["F_avg"][0][gi, ri, 0]
     rows.append(("F_avg", max_abs(fa_tab, fa_ref), 64))
     d0_tab = tables["D0+D0_avg"][0][0][ro_i, r_i * cfg.n_mu + mu_i, 0]

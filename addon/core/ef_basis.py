@@ -15,8 +15,9 @@ the three colour channels, 4 taps for V at (r, g) per channel (the same addressi
 
 Tables (float64 here, float32 in the files; Blender orientation: array row 0 = bottom):
   EF_basis (N_rough, N_mu, 4)  U_k(mu_i, rough_j) = left singular vector times singular value
-  EF_coeff (N_g, N_r, 4)       V_k(r_a, g_b): relative-error least-squares coefficients on U
-                               (64 x 128 nodes; project())
+  EF_coeff (N_g, N_r, 4)       V_k(r_a, y_b): relative-error least-squares coefficients on U
+                               (64 x 128 nodes; project()); rows at the edge-tint coordinate
+                               y = fresnel.tint_coordinate(r, g), as luts/F_avg
 Axis nodes value_i = i / (N - 1) on texel centres, as every table in luts/ (see luts.py).
 The Fresnel is the project default (Gulbrandsen approximate, fresnel.fresnel_artistic); cells use
 albedo.cosine_histogram, so E_F on the grid is the same quadrature as luts/ggx_E and luts/D0.
@@ -33,7 +34,7 @@ import numpy as np
 
 from . import albedo as alb
 from .exr import array_sha256, file_sha256, read_exr, write_exr
-from .fresnel import fresnel_artistic
+from .fresnel import fresnel_artistic, tint_coordinate, tint_from_coordinate
 
 RANK = 4
 N_NODES = 32
@@ -82,7 +83,8 @@ def project(u, n, n_r, n_g):
     ax = np.linspace(0.0, 1.0, n)
     mu, rough = np.meshgrid(ax, ax, indexing="ij")
     hist, c = alb.cosine_histogram(mu.ravel(), rough.ravel())
-    r, g = np.meshgrid(np.linspace(0, 1, n_r), np.linspace(0, 1, n_g), indexing="ij")
+    r, y = np.meshgrid(np.linspace(0, 1, n_r), np.linspace(0, 1, n_g), indexing="ij")
+    g = tint_from_coordinate(r, y)  # rows at the edge-tint coordinate (fresnel.py)
     f = fresnel_artistic(c[:, None], r.ravel()[None, :], g.ravel()[None, :])
     ef = hist @ f  # [cells, materials]
     w = 1.0 / np.maximum(ef, 1e-3) ** 2
@@ -102,9 +104,10 @@ def bake_tables(n=N_NODES, rank=RANK, n_r=N_COEFF_R, n_g=N_COEFF_G):
 
 
 def evaluate(tables, mu, rough, r, g):
-    """sum_k U_k V_k with bilinear interpolation of both tables (numpy reference of the nodes)."""
+    """sum_k U_k V_k with bilinear interpolation of both tables (numpy reference of the nodes);
+    V is read at (r, tint_coordinate(r, g))."""
     u = bilinear_nodes(tables["EF_basis"], mu, rough)
-    v = bilinear_nodes(tables["EF_coeff"], r, g)
+    v = bilinear_nodes(tables["EF_coeff"], r, tint_coordinate(r, g))
     return np.sum(u * v, axis=-1)
 
 
@@ -138,7 +141,12 @@ def write(out_dir, tables, singular_values):
             "sha256_file": file_sha256(path),
         }
     entries["EF_basis"]["axes"] = {"x": "mu_o", "y": "rough", "channels": "U_0..U_3"}
-    entries["EF_coeff"]["axes"] = {"x": "reflectivity", "y": "edgetint", "channels": "V_0..V_3"}
+    entries["EF_coeff"]["axes"] = {
+        "x": "reflectivity",
+        "y": "edgetint coordinate y = ln(n_max / n) / ln(n_max / n_min) "
+        "(addon.core.fresnel.tint_coordinate)",
+        "channels": "V_0..V_3",
+    }
     manifest = {
         "generator": "addon.core.ef_basis",
         "command": "python -m addon bake-ef-basis",

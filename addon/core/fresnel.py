@@ -74,6 +74,44 @@ def nk_to_rg(n, k):
     return r, np.clip(g, 0.0, 1.0)
 
 
+def tint_coordinate(r, g):
+    """Table coordinate y in [0, 1] of the edge tint at reflectivity r: the IOR's place on a log
+    scale between the range's ends,
+
+        y = ln(n_max / n) / ln(n_max / n_min),   n = n(r, g)   (y = 0 at g = 0, 1 at g = 1);
+
+    y = g where the range is empty (r = 0: n_min = n_max = 1, and nothing depends on g).
+
+    Why: n is linear in g, but n_max -> inf as r -> 1 while everything the Fresnel does happens
+    at n of order n_min..1, so along g the tables over (r, g) (F_avg, the E_F coefficients) jump
+    within 1 - g ~ (1 - r)^2 of g = 1, where measured metals' red channels sit (gold's preset
+    r 0.967, g 0.9992; copper's 0.935, 0.9966). A 32 x 32 bilinear F_avg over (r, g) errs by
+    up to 1.0e-2 there, over (r, y) by 6.4e-4 (tests/test_tables.py); the rank-4 E_F's largest
+    relative error at metal-like points falls from 1.9 % to 0.8 % (`python -m addon bench
+    fresnel`, its second table). The
+    node group computes the same expression (node_groups/channel.py).
+    """
+    r, g = _rg(r, g)
+    lo, hi = n_min(r), n_max(r)
+    n = lo + (1.0 - g) * (hi - lo)
+    span = np.log(hi / lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.log(hi / n) / span
+    return np.where(span > 0.0, np.clip(y, 0.0, 1.0), g)
+
+
+def tint_from_coordinate(r, y):
+    """Inverse of tint_coordinate: the edge tint g at table coordinate y (y where r = 0)."""
+    r = np.clip(np.asarray(r, dtype=np.float64), 0.0, R_MAX)
+    y = np.clip(np.asarray(y, dtype=np.float64), 0.0, 1.0)
+    lo, hi = n_min(r), n_max(r)
+    n = hi * (lo / hi) ** y
+    span = hi - lo
+    safe = span > 0.0
+    g = np.where(safe, (hi - n) / np.where(safe, span, 1.0), y)
+    return np.clip(g, 0.0, 1.0)
+
+
 def fresnel_conductor_approx(c, n, k):
     """Approximate unpolarised conductor Fresnel ("olefresnel"; THEORY.md 3.3)."""
     c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)

@@ -11,7 +11,9 @@ Tables (N_mu = N_rough = N_r = 32 by default; see LutConfig):
                                  B: int c (1 - c)^6 dE   (c = o.h; Schlick/F82 split-sum basis,
                                  so E_F = F0 (E - G) + F90 G - b B for an F82-style Fresnel)
   ggx_E_avg (1, N_rough, 3)      E_avg(rough) = 2 int E mu dmu (the talk's D_avg), all channels
-  F_avg     (N_g, N_r, 3)        F_avg(r, g) = 2 int F mu dmu, Gulbrandsen approximate Fresnel
+  F_avg     (N_g, N_r, 3)        F_avg(r, g) = 2 int F mu dmu, Gulbrandsen approximate Fresnel,
+                                 rows at the edge-tint coordinate y = fresnel.tint_coordinate(r, g)
+                                 (node y_j at g = fresnel.tint_from_coordinate(r_i, y_j))
   D0        (N_rough, N_r N_mu, 3)  D0(mu, rough, r) = D'(g = 0); texel x = k N_mu + i for r_k, mu_i
   D0_avg    (N_rough, N_r, 3)    2 int D0 mu dmu
   edgetint_factor (1, N_k, 3)    shipped diffuse factor k(g) = min(1 - g, f(g)), never above f
@@ -32,10 +34,10 @@ from . import albedo as alb
 from . import energy
 from . import kulla_conty as kc
 from .exr import array_sha256, file_sha256, read_exr, write_exr
-from .fresnel import fresnel_artistic
+from .fresnel import fresnel_artistic, tint_from_coordinate
 
 GENERATOR = "addon.core.luts"
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3  # 3: F_avg's rows at the edge-tint coordinate y, not g
 MANIFEST = "manifest.json"
 
 
@@ -85,7 +87,7 @@ class Baker:
         self.progress = progress or (lambda msg: None)
         c = config
         self.mu, self.rough, self.r = axis(c.n_mu), axis(c.n_rough), axis(c.n_r)
-        self.g = axis(c.n_g)
+        self.tint_y = axis(c.n_g)  # F_avg's rows: the edge-tint coordinate (fresnel.py)
         mu_g, rough_g = np.meshgrid(self.mu, self.rough, indexing="ij")
         self.progress("histogram of the table grid")
         rule = {"n_u1": c.n_u1, "n_u2": c.n_u2}
@@ -136,16 +138,25 @@ class Baker:
         return arr, meta
 
     def f_avg_grid(self):
-        """F_avg over (r, g): [r, g]."""
-        rg, gg = np.meshgrid(self.r, self.g, indexing="ij")
-        return alb.f_avg(rg, gg, n_mu=self.cfg.n_avg)
+        """F_avg at the table's nodes (r_i, y_j): [r, y]."""
+        return alb.f_avg(*self.f_avg_nodes(), n_mu=self.cfg.n_avg)
+
+    def f_avg_nodes(self):
+        """(r, g) at the nodes (r_i, y_j) of F_avg, each [r, y]."""
+        rr, yy = np.meshgrid(self.r, self.tint_y, indexing="ij")
+        return rr, tint_from_coordinate(rr, yy)
 
     def f_avg(self):
         arr = _rgb(self.f_avg_grid().T)  # [g, r]
         meta = {
             "what": "F_avg(r, g) = 2 int F(mu) mu dmu, Gulbrandsen approximate Fresnel",
             "x": _axis_meta("reflectivity", self.cfg.n_r, "r clamped to 1 - 1e-6"),
-            "y": _axis_meta("edgetint", self.cfg.n_g),
+            "y": _axis_meta(
+                "edgetint coordinate",
+                self.cfg.n_g,
+                "y = ln(n_max / n) / ln(n_max / n_min), n = Gulbrandsen's n(r, g) "
+                "(addon.core.fresnel.tint_coordinate; y = g at r = 0)",
+            ),
         }
         return arr, meta
 
