@@ -82,6 +82,8 @@ MATH = {
     "WRAP": _wrap,
     "ARCTAN2": lambda a, b, c: np.arctan2(a, b),
     "LOGARITHM": lambda a, b, c: _log(a, b),
+    "TANGENT": lambda a, b, c: np.tan(a),
+    "COSINE": lambda a, b, c: np.cos(a),
     "ARCSINE": lambda a, b, c: np.where(np.abs(a) <= 1.0, np.arcsin(np.clip(a, -1, 1)), 0.0),
 }
 

@@ -1,14 +1,18 @@
 """`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
 
     L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
-    D = GGX averaged over the light as a uniform disc of radius DISC_RADIUS sigma
-    (light_shading's module docstring): with c = l x v,
+    D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
+    of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
     h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
-    m^2 = h^2 / max(n.h^2, NH2_MIN), b_x^2 = (DISC_RADIUS sigma / 2)^2,
-    vh = sqrt(max(v.h^2, VH2_MIN)), k = vh^(b_x^2 / (alpha^2 + b_x^2 + ASPECT_FALLOFF m^2)),
-    D = k mean(m_x^2 + k^2 m_y^2, b_x^2 k / vh, alpha^2 k) / max(n.h^2, NH2_MIN)^2,
+    m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
+    vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
+    D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S(b_y) / S(b_x)) vh / max(n.h^2, NH2_MIN)^2,
     mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
-    (root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2)
+    (root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2),
+    S(b) = sum_i dy_i C(m_x, b_x sqrt(1 - ((y_i - m_y) / b)^2), alpha^2 + y_i^2) over
+    ELLIPSE_NODES Gauss-Legendre nodes in s (y = alpha tan s, s from atan((m_y - b) / alpha) over
+    atan2(2 b alpha, alpha^2 + m_y^2 - b^2)), C the chord integral
+    h (A - x^2 + h^2) / (A P M) + atan2(2 h sqrt A, A + x^2 - h^2) / (2 A^1.5)
 
 D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
 x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
@@ -18,14 +22,17 @@ channel from N and NK2 = n^2 + k^2. Mirrors addon/core/light_shading.shade (test
 
 import math
 
+import numpy as np
+
 from ._spec import Graph
 
 NAME = ".IW Light"
-VERSION = 4
-#: = addon.core.light_shading.DISC_RADIUS, ASPECT_FALLOFF, VH2_MIN, CROSS2_MIN, NH2_MIN,
-#: DISC_FLOOR and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
+VERSION = 5  # 5: the ellipse model
+#: = addon.core.light_shading.DISC_RADIUS, ELLIPSE_NODES, SPREAD_MIN, VH2_MIN,
+#: CROSS2_MIN, NH2_MIN, DISC_FLOOR and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
 DISC_RADIUS = math.sqrt(2.0)
-ASPECT_FALLOFF = 0.25
+ELLIPSE_NODES = 4
+SPREAD_MIN = 1e-6
 VH2_MIN = 0.05
 CROSS2_MIN = 1e-12
 NH2_MIN = 1e-12
@@ -76,9 +83,66 @@ def disc_mean(g, d2, b2, a2):
     return g.math("MULTIPLY_ADD", sel, g.math("SUBTRACT", inside, outside), outside)
 
 
-def disc_ndf(g, n, v, ldir, nh, vh, a2, theta):
-    """GGX averaged over the light as a uniform disc (module docstring; light_shading.disc_ndf)."""
-    bx2 = g.math("MULTIPLY", g.math("MULTIPLY", theta, theta), 0.25 * DISC_RADIUS * DISC_RADIUS)
+def chord_integral(g, x2, h, big_a, root_a, two_a_root):
+    """int_{x-h}^{x+h} dt / (A + t^2)^2 (light_shading.chord_integral), from x^2, h, A, sqrt A
+    and 2 A sqrt A."""
+    h2 = g.math("MULTIPLY", h, h)
+    ax = g.math("ADD", big_a, x2)
+    total = g.math("ADD", ax, h2)
+    pm = g.math(
+        "MAXIMUM",
+        g.math(
+            "SUBTRACT",
+            g.math("MULTIPLY", total, total),
+            g.math("MULTIPLY", g.math("MULTIPLY", x2, h2), 4.0),
+        ),
+        DISC_FLOOR,
+    )
+    rational = g.math(
+        "DIVIDE",
+        g.math("MULTIPLY", h, g.math("ADD", g.math("SUBTRACT", big_a, x2), h2)),
+        g.math("MULTIPLY", big_a, pm),
+    )
+    angle = g.math(
+        "ARCTAN2",
+        g.math("MULTIPLY", g.math("MULTIPLY", h, root_a), 2.0),
+        g.math("SUBTRACT", ax, h2),
+    )
+    return g.math("ADD", rational, g.math("DIVIDE", angle, two_a_root))
+
+
+def ellipse_sum(g, mx2, my, bx, by, alpha, a2, nodes=ELLIPSE_NODES):
+    """The GGX measure of the ellipse (light_shading.ellipse_sum) without its a^2 / pi."""
+    s0 = g.math("ARCTAN2", g.math("SUBTRACT", my, by), alpha)
+    width = g.math(
+        "ARCTAN2",
+        g.math("MULTIPLY", g.math("MULTIPLY", by, alpha), 2.0),
+        g.math("SUBTRACT", g.math("MULTIPLY_ADD", my, my, a2), g.math("MULTIPLY", by, by)),
+    )
+    width_a = g.math("MULTIPLY", width, alpha)
+    total = None
+    for ti, wi in zip(*np.polynomial.legendre.leggauss(int(nodes)), strict=True):
+        s = g.math("MULTIPLY_ADD", width, 0.5 * (1.0 + float(ti)), s0)
+        y = g.math("MULTIPLY", alpha, g.math("TANGENT", s))
+        c = g.math("COSINE", s)
+        dy = g.math(
+            "DIVIDE", g.math("MULTIPLY", width_a, 0.5 * float(wi)), g.math("MULTIPLY", c, c)
+        )
+        u = g.math("DIVIDE", g.math("SUBTRACT", y, my), by)
+        inside = g.math("MAXIMUM", g.math("SUBTRACT", 1.0, g.math("MULTIPLY", u, u)), 0.0)
+        half = g.math("MULTIPLY", bx, g.math("SQRT", inside))
+        big_a = g.math("MULTIPLY_ADD", y, y, a2)
+        root_a = g.math("SQRT", big_a)
+        two_a_root = g.math("MULTIPLY", g.math("MULTIPLY", big_a, root_a), 2.0)
+        term = g.math("MULTIPLY", dy, chord_integral(g, mx2, half, big_a, root_a, two_a_root))
+        total = term if total is None else g.math("ADD", total, term)
+    return total
+
+
+def ellipse_ndf(g, n, v, ldir, nh, vh, alpha, a2, theta):
+    """GGX averaged over the ellipse of the light's half vectors (module docstring;
+    light_shading.ellipse_ndf)."""
+    bx = g.math("MAXIMUM", g.math("MULTIPLY", theta, 0.5 * DISC_RADIUS), SPREAD_MIN)
     vhc = g.math("SQRT", g.math("MAXIMUM", g.math("MULTIPLY", vh, vh), VH2_MIN))
     c = g.vmath("CROSS_PRODUCT", ldir, v)
     nc = g.vmath("DOT_PRODUCT", n, c)
@@ -90,12 +154,21 @@ def disc_ndf(g, n, v, ldir, nh, vh, a2, theta):
     nh2s = g.math("MAXIMUM", nh2, NH2_MIN)
     mx2 = g.math("DIVIDE", hx2, nh2s)
     my2 = g.math("DIVIDE", hy2, nh2s)
-    spread = g.math("MULTIPLY_ADD", g.math("ADD", mx2, my2), ASPECT_FALLOFF, g.math("ADD", a2, bx2))
-    k = g.math("POWER", vhc, g.math("DIVIDE", bx2, spread), label="k")
-    d2 = g.math("MULTIPLY_ADD", g.math("MULTIPLY", k, k), my2, mx2)
-    b2 = g.math("DIVIDE", g.math("MULTIPLY", bx2, k), vhc)
-    mean = disc_mean(g, d2, b2, g.math("MULTIPLY", a2, k))
-    dist = g.math("DIVIDE", g.math("MULTIPLY", k, mean), g.math("MULTIPLY", nh2s, nh2s), label="D")
+    my = g.math("SQRT", my2)
+    on_ellipse = ellipse_sum(g, mx2, my, bx, g.math("DIVIDE", bx, vhc), alpha, a2)
+    on_disc = ellipse_sum(g, mx2, my, bx, bx, alpha, a2)
+    # (sum_E / sum_disc) vh; 1 where the disc's sum is 0 (light_shading.ellipse_ndf)
+    some = g.math("GREATER_THAN", on_disc, DISC_FLOOR)
+    ratio = g.math(
+        "DIVIDE",
+        g.math("MULTIPLY", on_ellipse, vhc),
+        g.math("MAXIMUM", on_disc, DISC_FLOOR),
+    )
+    ratio = g.math("MULTIPLY_ADD", some, g.math("SUBTRACT", ratio, 1.0), 1.0)
+    mean = disc_mean(g, g.math("ADD", mx2, my2), g.math("MULTIPLY", bx, bx), a2)
+    dist = g.math(
+        "DIVIDE", g.math("MULTIPLY", mean, ratio), g.math("MULTIPLY", nh2s, nh2s), label="D"
+    )
     return g.math("MULTIPLY", dist, g.math("GREATER_THAN", nh, 0.0))
 
 
@@ -121,7 +194,7 @@ def build():
     vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
     a = g.math("MAXIMUM", alpha, ALPHA_MIN)
     a2 = g.math("MULTIPLY", a, a)
-    dist = disc_ndf(g, n, v, ldir, nh, vh, a2, theta)
+    dist = ellipse_ndf(g, n, v, ldir, nh, vh, a, a2, theta)
     lam_i = smith_lambda(g, nl, a2)
     g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
     scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))

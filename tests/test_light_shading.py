@@ -238,54 +238,111 @@ def _disc_errors(mu_o, rough, span, **kw):
     return rel, mre
 
 
-@pytest.mark.parametrize("mu_o", [0.7, 0.95])
-def test_a_disc_light_is_the_lobe_averaged_over_the_disc(mu_o):
-    """A lobe about as wide as the light sees its extent. The shipped model averages GGX over
-    the light taken as a uniform disc (closed form): at rough 0.1, where the 1-degree disc's
-    spread is 1.2 x alpha, its relL2 over the highlight is 2.5% at mu_o 0.7 and 0.2% at 0.95,
-    where the widened GGX shipped before errs 12.4% and 9.8% (tools/light_sweep.py
-    --disc-only); over +-10 lobe widths (the tail) MRE 0.8% and 0.2% against 5.3% and 5.2%."""
-    for rough in (0.1, 0.2):
-        disc, widened = (
-            _disc_errors(mu_o, rough, 2.5),
-            _disc_errors(mu_o, rough, 2.5, model="widened"),
-        )
-        assert disc[0] < 0.35 * widened[0], (rough, disc, widened)
-    assert _disc_errors(mu_o, 0.1, 2.5)[0] < 0.03
-    disc, widened = _disc_errors(mu_o, 0.1, 10.0), _disc_errors(mu_o, 0.1, 10.0, model="widened")
-    assert disc[1] < 0.2 * widened[1] and disc[1] < 0.01, (disc, widened)
+def test_the_chord_integral_is_the_integral_along_the_chord():
+    """light_shading.chord_integral against a fine midpoint rule of dt / (A + t^2)^2, with the
+    lobe inside the chord (h^2 > A + x^2: the atan2 branch past pi / 2), beside it, far out in
+    the tail (x = 50 sqrt A, where the antiderivative's difference would cancel) and for a
+    vanishing chord (its limit 2 h / (A + x^2)^2)."""
+    for x, h, big_a in [
+        (0.0, 1.0, 0.01),
+        (0.3, 1.0, 0.01),
+        (2.0, 0.5, 0.04),
+        (5.0, 0.01, 0.01),
+        (0.05, 0.2, 1e-4),
+        (1.0, 1e-3, 0.25),
+    ]:
+        t = np.linspace(x - h, x + h, 400001)
+        f = 1.0 / np.square(big_a + t * t)
+        want = np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t))
+        got = light_shading.chord_integral(np.float64(x), np.float64(h), np.float64(big_a))
+        assert abs(got / want - 1.0) < 1e-6, (x, h, big_a, got, want)
+    tiny = light_shading.chord_integral(np.float64(0.4), np.float64(1e-9), np.float64(0.09))
+    np.testing.assert_allclose(tiny, 2e-9 / 0.25**2, rtol=1e-6)
 
 
-def test_a_disc_light_at_grazing_angles_trades_peak_for_tail():
-    """At mu_o 0.35 (v.h 0.35: the light's half vectors fill an ellipse of aspect 2.9, which the
-    closed form takes as a circle in a stretched frame) the disc model is not uniformly better:
-    over the highlight at rough 0.1 relL2 19.6% against the widened GGX's 24.5%, at rough 0.2
-    4.9% against 3.5%; over the tail MRE 5.7% against 8.1% at rough 0.1 and 0.8% against 2.8%
-    at rough 0.2. The bounds hold both models to what was measured."""
-    for rough, near_max, tail_max in ((0.1, 0.21, 0.065), (0.2, 0.055, 0.01)):
-        near, tail = _disc_errors(0.35, rough, 2.5)[0], _disc_errors(0.35, rough, 10.0)[1]
-        assert near < near_max and tail < tail_max, (rough, near, tail)
-        assert tail < _disc_errors(0.35, rough, 10.0, model="widened")[1]
+def _ellipse_reference(mx, my, bx, by, a, k=200000):
+    """The isotropic slope-space GGX measure of the ellipse: each chord in closed form (tested
+    above), a midpoint rule of k chords in y (no lobe is narrower than 10 of them here)."""
+    u = -1.0 + (np.arange(k) + 0.5) * 2.0 / k
+    y = my + by * u
+    half = bx * np.sqrt(1.0 - u * u)
+    chords = light_shading.chord_integral(np.float64(mx), half, a * a + y * y)
+    return np.sum(chords) * (2.0 * by / k) * a * a / np.pi
 
 
-def test_a_point_light_is_the_same_in_both_models():
-    """Spread 0: the disc model's closed form is the point light's GGX, as the widened one is."""
-    n, v, _, row = pr.disc_light_case(0.7, 0.3)
-    row = row.copy()
-    row[0, 3] = 0.0
-    disc = light_shading.shade(row, n, v, 0.3, *GOLD)
-    widened = light_shading.shade(row, n, v, 0.3, *GOLD, model="widened", tail_reach=None)
+def test_the_ellipse_sum_is_the_ggx_measure_of_an_ellipse():
+    """light_shading.ellipse_sum (4 Gauss-Legendre nodes in s, y = alpha tan s) against a fine
+    rule in y: within 2% for ellipses of aspect 1-4.5 about, beside and far from the lobe, a
+    lobe 20 times narrower than the ellipse included; more nodes converge to it."""
+    for mx, my, bx, by, a in [
+        (0.0, 0.0, 0.01, 0.03, 0.01),
+        (0.01, 0.02, 0.009, 0.025, 0.01),
+        (0.0, 0.0, 0.1, 0.45, 0.005),
+        (0.05, 0.0, 0.01, 0.01, 0.02),
+        (0.3, 0.2, 0.01, 0.04, 0.04),
+        (0.02, 0.05, 0.01, 0.02, 0.0025),
+    ]:
+        want = _ellipse_reference(mx, my, bx, by, a)
+        args = tuple(np.float64(q) for q in (mx, my, bx, by, a))
+        got = light_shading.ellipse_sum(*args)
+        assert abs(got / want - 1.0) < 0.02, (mx, my, bx, by, a, got, want)
+        fine = light_shading.ellipse_sum(*args, nodes=24)
+        assert abs(fine / want - 1.0) < 2e-3, (mx, my, bx, by, a, fine, want)
+
+
+def test_the_ellipse_model_is_the_closed_form_on_a_round_disc_and_for_a_point():
+    """At v.h = 1 the half vectors' ellipse is the disc, and the ellipse model's quadratures'
+    ratio is 1: it is the closed form disc_mean (the disc model there); spread 0 is the point
+    light's GGX in all three models."""
+    n, v, _, row = pr.disc_light_case(0.7, 0.1)
+    d = row[0, :3]
+    nh = np.full(len(n), 0.999)
+    for vh in (1.0,):
+        vhv = np.full(len(n), vh)
+        e = light_shading.ellipse_ndf(n, v, d, nh, vhv, 0.01, row[0, 3])
+        nh2, hx2, hy2 = light_shading._slopes(n, v, d, nh)
+        bx2 = np.square(0.5 * light_shading.DISC_RADIUS * row[0, 3])
+        want = light_shading.disc_mean((hx2 + hy2) / nh2, bx2, 1e-4) / np.square(nh2)
+        np.testing.assert_allclose(e, want, rtol=1e-9)
+    point = row.copy()
+    point[0, 3] = 0.0
+    ellipse = light_shading.shade(point, n, v, 0.3, *GOLD)
+    disc = light_shading.shade(point, n, v, 0.3, *GOLD, model="disc")
+    widened = light_shading.shade(point, n, v, 0.3, *GOLD, model="widened", tail_reach=None)
+    np.testing.assert_allclose(ellipse, disc, rtol=1e-6)
     np.testing.assert_allclose(disc, widened, rtol=1e-9)
+
+
+@pytest.mark.parametrize("mu_o", [0.25, 0.35, 0.5, 0.7, 0.95])
+def test_a_disc_light_is_the_lobe_averaged_over_its_half_vectors_ellipse(mu_o):
+    """The shipped model averages GGX over the ellipse of the light's half vectors (aspect
+    1 / v.h: 4 at mu_o 0.25). Against the exact single scatter of a 1-degree uniform disc
+    (tools/light_sweep.py --disc-only), relL2 over the highlight at rough 0.1: 0.8 / 0.6 / 0.4 /
+    0.2 / 0.1% at mu_o 0.25 / 0.35 / 0.5 / 0.7 / 0.95, where the disc model, which takes the
+    ellipse as a circle, errs 29.7 / 19.6 / 8.8 / 2.5 / 0.2% and the widened GGX shipped before
+    it more; over +-10 lobe widths (the tail) MRE 1.7 / 1.0 / 0.5 / 0.2 / 0.03% against 12.8 /
+    5.7 / 1.9 / 0.9 / 0.2%. At rough 0.05 (alpha 1 / 7 of the disc) 2.8% at mu_o 0.25."""
+    for rough in (0.05, 0.1, 0.2):
+        ellipse = _disc_errors(mu_o, rough, 2.5)[0], _disc_errors(mu_o, rough, 10.0)[1]
+        disc = (
+            _disc_errors(mu_o, rough, 2.5, model="disc")[0],
+            _disc_errors(mu_o, rough, 10.0, model="disc")[1],
+        )
+        assert ellipse[0] < 0.03 and ellipse[1] < 0.065, (rough, ellipse)
+        if disc[0] > 0.01:  # where the disc model is not already within 1%
+            assert ellipse[0] < 0.4 * disc[0] and ellipse[1] < 0.6 * disc[1], (rough, ellipse, disc)
+    widened = _disc_errors(mu_o, 0.1, 2.5, model="widened")[0]
+    assert _disc_errors(mu_o, 0.1, 2.5)[0] < min(0.01, 0.35 * widened)
 
 
 @pytest.mark.parametrize("mu_o", [0.35, 0.7])
 def test_the_widened_model_is_widened_across_the_plane_of_incidence(mu_o):
-    """model="widened" (shipped before the disc model; studies). Near the highlight, h moves
-    |dl| / 2 in the plane of incidence and |dl| / (2 v.h) across it, so its widening is
-    anisotropic: against the exact single scatter of a 1-degree uniform disc at rough 0.2 it
-    errs less than the isotropic widening (alpha'^2 = alpha^2 + 0.5 sigma^2), by half or more at
-    grazing mu_o 0.35 (measured 3.6% against 8.9% relL2; 1.3% against 1.5% at 0.7), and far
-    less than a point light."""
+    """model="widened" (shipped before the disc and ellipse models; studies). Near the
+    highlight, h moves |dl| / 2 in the plane of incidence and |dl| / (2 v.h) across it, so its
+    widening is anisotropic: against the exact single scatter of a 1-degree uniform disc at
+    rough 0.2 it errs less than the isotropic widening (alpha'^2 = alpha^2 + 0.5 sigma^2), by
+    half or more at grazing mu_o 0.35 (measured 3.6% against 8.9% relL2; 1.3% against 1.5% at
+    0.7), and far less than a point light."""
     n, v, ref, row = pr.disc_light_case(mu_o, 0.2)
 
     def err(**kw):
@@ -333,7 +390,7 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
     schedule (tools/fit_lookup_mix.py records it); a bake with another schedule would read it
     with the wrong lights in its levels. So the recorded schedule is EnvConfig's, with rung 5's
     bake.DEFAULT_LIGHTS lights; and the lights' shading it was fitted with (a lookup column
-    carries its share of the lights as shaded) is light_shading's: the disc model and its
+    carries its share of the lights as shaded) is light_shading's: the ellipse model and its
     constants."""
     import json
     import os
@@ -343,11 +400,8 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
 
     with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
         meta = json.load(f)
-    assert meta["light_model"] == {
-        "model": "disc",
-        "disc_radius": light_shading.DISC_RADIUS,
-        "aspect_falloff": light_shading.ASPECT_FALLOFF,
-    }
+    assert meta["light_model"] == light_shading.shipped_model()
+    assert light_shading.shipped_model()["model"] == "ellipse"
     fitted = meta["lights"]
     cfg = bake.EnvConfig()
     assert fitted == {

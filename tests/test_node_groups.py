@@ -474,7 +474,8 @@ def test_light_constants_agree_with_the_core():
     from node_groups import light
 
     assert light.DISC_RADIUS == light_shading.DISC_RADIUS
-    assert light.ASPECT_FALLOFF == light_shading.ASPECT_FALLOFF
+    assert light.ELLIPSE_NODES == light_shading.ELLIPSE_NODES
+    assert light.SPREAD_MIN == light_shading.SPREAD_MIN
     assert light.VH2_MIN == light_shading.VH2_MIN
     assert light.CROSS2_MIN == light_shading.CROSS2_MIN
     assert light.NH2_MIN == light_shading.NH2_MIN

@@ -308,11 +308,7 @@ def main():
             key: getattr(lights_config(), f"lights_{key}")
             for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
         },
-        "light_model": {
-            "model": "disc",
-            "disc_radius": light_shading.DISC_RADIUS,
-            "aspect_falloff": light_shading.ASPECT_FALLOFF,
-        },
+        "light_model": light_shading.shipped_model(),
         "k": args.k,
         "beam": args.beam,
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},

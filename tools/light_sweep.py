@@ -5,29 +5,30 @@
 On the 5 training HDRIs of tools/fit_lookup_mix.py, the probe (24 px), F = 1: the exact single
 scatter against the extracted lights (light_shading.shade) plus the exact single scatter of the
 residual, so only the lights' own approximation is measured. Prints relL2 % median / max over
-the HDRIs (1) per spread limit and roughness with the shipped disc model, (2) per spread limit
+the HDRIs (1) per spread limit and roughness with the shipped ellipse model, (2) per spread limit
 over rough 0.1-0.3 for the widened models shipped before (model="widened", with its tail cap):
 isotropic ("iso", alpha'^2 = alpha^2 + WIDEN sigma^2) and anisotropic ("aniso",
-light_shading's module docstring), and the disc model ("disc"). Then (3) a uniform 1-degree
+light_shading's module docstring), the disc model ("disc") and the ellipse model with 3 and 4
+nodes. Then (3) a uniform 1-degree
 disc (probe_reference.disc_light_case: the exact single scatter of the disc over its highlight)
 per mu_o and roughness, relL2 % of each (`--disc-only`: this table alone, seconds).
 docs/beyond_split_sum.md and EnvConfig.lights_max_spread_deg quote it. About 5 min.
 
     nice .venv/bin/python tools/light_sweep.py --tail
 
-The widened model's tail cap (light_shading.TAIL_REACH) against the disc model: on all 8
-bundled HDRIs, the lights of rung 5's bake that have left the levels at each roughness (the
-schedule, bake.light_from_levels) shaded with each reach (and without the cap) and with the
-disc model, plus the exact single scatter of everything else, so again only the lights' own
-approximation is measured: relL2 / MRE % median / max over the HDRIs; then the disc over its
-highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its tail, MRE over the pixels it
-lights). About 4 min. `--wide-ratio R` schedules the lights with
+The widened model's tail cap (light_shading.TAIL_REACH) against the disc and ellipse models:
+on all 8 bundled HDRIs, the lights of rung 5's bake that have left the levels at each
+roughness (the schedule, bake.light_from_levels) shaded with each reach (and without the cap)
+and with the disc and ellipse models, plus the exact single scatter of everything else, so
+again only the lights' own approximation is measured: relL2 / MRE % median / max over the
+HDRIs; then the disc over its highlight (+-2.5 lobe widths, relL2) and over +-10 widths (its
+tail, MRE over the pixels it lights). About 4 min. `--wide-ratio R` schedules the lights with
 EnvConfig.lights_wide_ratio = R instead.
 
     nice .venv/bin/python tools/light_sweep.py --disc-sweep
 
-The disc model's constants (light_shading.DISC_RADIUS, ASPECT_FALLOFF): the same two tables as
---tail, one column per pair. About 4 min.
+The ellipse model's constants (light_shading.DISC_RADIUS, ELLIPSE_NODES): the same two tables as
+--tail, one column per pair. About 6 min.
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ from tools.fit_lookup_mix import LIGHTS_K, LIGHTS_OVERRIDES, TRAIN, figures, lig
 CAPS_DEG = (0.5, 1.0, 2.0, 4.0, None)
 ROUGH = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 #: (label, shade keywords): the light models of tables (2) and (3): the widened model shipped
-#: before (with its tail cap) per widening, and the disc model (shipped).
+#: before (with its tail cap) per widening, the disc model shipped after it, and the ellipse
+#: model (shipped) with 3 and 4 nodes.
 WIDENS = (
     ("iso 0", {"model": "widened", "widen": 0.0, "widen_across": False}),
     ("iso 0.5", {"model": "widened", "widen": 0.5, "widen_across": False}),
@@ -59,9 +61,11 @@ WIDENS = (
     ("aniso 0.25", {"model": "widened", "widen": 0.25}),
     ("aniso 0.375", {"model": "widened", "widen": 0.375}),
     ("aniso 0.5", {"model": "widened", "widen": 0.5}),
-    ("disc", {}),
+    ("disc", {"model": "disc"}),
+    ("ellipse 3", {"ellipse_nodes": 3}),
+    ("ellipse", {}),
 )
-SHIPPED = "disc"
+SHIPPED = "ellipse"
 F1 = (1.0, 1.0, 1.0)
 
 
@@ -70,8 +74,8 @@ def disc_table():
     print("\nA uniform 1-degree disc over its highlight, relL2 %:")
     print("| mu_o | rough | " + " | ".join(w[0] for w in WIDENS) + " |")
     print("|---:|---:|" + "---:|" * len(WIDENS))
-    for mu_o in (0.35, 0.7, 0.95):
-        for rough in (0.1, 0.15, 0.2, 0.3):
+    for mu_o in (0.25, 0.35, 0.5, 0.7, 0.95):
+        for rough in (0.05, 0.1, 0.15, 0.2, 0.3):
             n, v, ref, row = pr.disc_light_case(mu_o, rough)
             cells = []
             for _, kw in WIDENS:
@@ -81,7 +85,7 @@ def disc_table():
 
 
 #: (label, shade keywords) of the --tail sweep: the widened model per tail reach (None = the
-#: widening alone), then the disc model.
+#: widening alone), then the disc and ellipse models.
 REACHES = tuple(
     (label, {"model": "widened", "tail_reach": reach})
     for label, reach in (
@@ -93,12 +97,13 @@ REACHES = tuple(
         ("1", 1.0),
         ("2", 2.0),
     )
-) + (("disc", {}),)
-#: (label, shade keywords) of the --disc-sweep: the disc model's constants.
+) + (("disc", {"model": "disc"}), ("ellipse", {}))
+#: (label, shade keywords) of the --disc-sweep: the disc radius (x spread) of the ellipse model
+#: and its quadrature's nodes.
 DISC_CONSTANTS = tuple(
-    (f"radius {r:.3g}, falloff {q:g}", {"disc_radius": r, "aspect_falloff": q})
-    for r in (1.0, 1.2, float(np.sqrt(2.0)))
-    for q in (0.15, 0.25, 0.4)
+    (f"radius {r:.3g}, {k} nodes", {"disc_radius": r, "ellipse_nodes": k})
+    for r in (1.0, 1.2, float(np.sqrt(2.0)), 1.6)
+    for k in (3, 4)
 )
 TAIL_ROUGH = (0.1, 0.15, 0.2, 0.3, 0.5)
 
@@ -184,7 +189,7 @@ def main():
         tail_sweep()
         return
     if "--disc-sweep" in sys.argv[1:]:
-        tail_sweep(DISC_CONSTANTS, "disc radius (x spread) and aspect falloff")
+        tail_sweep(DISC_CONSTANTS, "disc radius (x spread) and quadrature nodes")
         return
     normals, _, _, inter = pr.probe_pixels(24)
     view = np.broadcast_to(pr.VIEW, normals.shape)
@@ -216,7 +221,7 @@ def main():
         return f"{np.median(v):.2f} / {np.max(v):.1f}"
 
     label = {c: "no limit" if c is None else f"{c:g} deg" for c in CAPS_DEG}
-    print("Per spread limit and roughness (the disc model), relL2 median / max:")
+    print("Per spread limit and roughness (the ellipse model), relL2 median / max:")
     print("| lights from | " + " | ".join(f"rough {r:g}" for r in ROUGH) + " |")
     print("|---|" + "---:|" * len(ROUGH))
     for cap in CAPS_DEG:

@@ -28,8 +28,23 @@ uniform measure on a sphere):
 evaluated without cancellation as 2 a2 / (pi root (root + a2 + d2 - b2)) (its b2 -> 0 limit is
 the point light's P22(d)); at d = 0 it is 1 / (pi (alpha^2 + b^2)), so the old widening with
 WIDEN = 0.5 had the peak right and the profile wrong (tools/light_sweep.py).
-The ellipse is made a disc by scaling y by k, which makes GGX anisotropic (alpha, k alpha); both
-are then taken as circles of the geometric-mean radii. k interpolates between 1 (the lobe stays
+The shipped model ("ellipse") averages P22 over that ellipse, semi-axes b_x = rho / 2 and
+b_y = b_x / v.h about the centre (m_x, m_y): each chord at height y in closed form
+(chord_integral), y by ELLIPSE_NODES-point Gauss-Legendre in s with y = alpha tan s (nodes on the
+lobe however narrow; ellipse_sum); the mean is the closed form over the disc of radius b_x times
+the ratio of the two quadratures, ellipse over that disc, so that it stays exact on a round disc
+(v.h = 1) and for a point light whatever the quadrature's own error:
+
+    D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S_E / S_disc) v.h / (n.h)^4.
+
+Against the exact single scatter of a uniform 1-degree disc, relL2 over its highlight at rough
+0.1 is 0.8 / 0.6 / 0.4 / 0.2 / 0.1% at mu_o 0.25 / 0.35 / 0.5 / 0.7 / 0.95, where the disc model
+below errs 29.7 / 19.6 / 8.8 / 2.5 / 0.2% (tools/light_sweep.py --disc-only,
+tests/test_light_shading.py).
+
+model="disc" is the model shipped before it (studies): the ellipse made a disc by scaling y by k,
+which makes GGX anisotropic (alpha, k alpha); both are then taken as circles of the
+geometric-mean radii. k interpolates between 1 (the lobe stays
 round: right for a point light and far from any light) and v.h (the light becomes round: right
 for a light much wider than the lobe):
 
@@ -38,11 +53,11 @@ for a light much wider than the lobe):
     vh = sqrt(max(v.h^2, VH2_MIN)),
 
 with m_x, m_y the slope components of h (c = l x v: m_y^2 = (n.c)^2 / (|c|^2 - (n.c)^2),
-m_x^2 = (1 - (n.h)^2) / (n.h)^2 - m_y^2). Exact for a round disc at v.h = 1 and for a point light
-(spread 0); against the exact single scatter of a uniform 1-degree disc, relL2 over its
-highlight at rough 0.1 is 2.5% at mu_o 0.7 and 0.2% at 0.95 (the widened GGX: 12.4% and 9.8%;
-tools/light_sweep.py --disc-only, tests/test_light_shading.py). ASPECT_FALLOFF and
-DISC_RADIUS are measured there.
+m_x^2 = (1 - (n.h)^2) / (n.h)^2 - m_y^2), as in the ellipse model. Exact for a round disc at
+v.h = 1 and for a point light (spread 0); against the 1-degree disc at rough 0.1, 2.5% at mu_o
+0.7 and 0.2% at 0.95 (the widened GGX: 12.4% and 9.8%), but 19.6% at 0.35, where the ellipse's
+aspect is 2.9. ASPECT_FALLOFF was measured for it; DISC_RADIUS for both models
+(tools/light_sweep.py --disc-sweep).
 
 model="widened" is the model shipped before (studies): D the anisotropic GGX (Burley 2012;
 Heitz 2014) widened by the spread, alpha_x^2 = alpha^2 + WIDEN sigma^2 in the plane,
@@ -78,8 +93,13 @@ DISC_RADIUS = float(np.sqrt(2.0))
 #: w = b^2 / (alpha^2 + b^2 + ASPECT_FALLOFF |m_h|^2): how soon, away from the light, the
 #: ellipse's frame gives way to the round lobe's (measured: tools/light_sweep.py --disc-only).
 ASPECT_FALLOFF = 0.25
-#: The light models of shade(): "disc" (shipped) and "widened" (before; studies).
-MODELS = ("disc", "widened")
+#: The light models of shade(): "ellipse" (shipped), "disc" and "widened" (before; studies).
+MODELS = ("ellipse", "disc", "widened")
+#: model="ellipse": Gauss-Legendre nodes across the plane of incidence (ellipse_sum; measured:
+#: tools/light_sweep.py --disc-only).
+ELLIPSE_NODES = 4
+#: model="ellipse": floor of the disc's half-vector radius b_x (a point light, spread 0).
+SPREAD_MIN = 1e-6
 #: model="widened": alpha_x^2 = alpha^2 + WIDEN sigma^2 (measured: tools/light_sweep.py).
 WIDEN = 0.375
 #: Floor of (v.h)^2 in the across-plane stretch (grazing half angles).
@@ -165,6 +185,67 @@ def disc_ndf(n, view, d, nh, vh, alpha, spread, radius=DISC_RADIUS, aspect_fallo
     return np.where(nh > 0.0, k * mean / np.square(nh2s), 0.0)
 
 
+def shipped_model():
+    """The shipped light model and its constants, as luts/lookup_mix.json records the model its
+    residual table was fitted with (tools/fit_lookup_mix.py; a test compares them)."""
+    return {"model": MODELS[0], "disc_radius": DISC_RADIUS, "ellipse_nodes": ELLIPSE_NODES}
+
+
+def chord_integral(x, h, big_a):
+    """int_{x-h}^{x+h} dt / (A + t^2)^2 for h >= 0, A > 0, without cancellation (the difference
+    of the antiderivative t / (2A (A + t^2)) + atan(t / sqrt A) / (2 A^1.5) taken in closed form):
+
+        h (A - x^2 + h^2) / (A P M) + atan2(2 h sqrt A, A + x^2 - h^2) / (2 A^1.5),
+        P M = (A + (x + h)^2) (A + (x - h)^2) = (A + x^2 + h^2)^2 - 4 x^2 h^2."""
+    x2, h2 = x * x, h * h
+    pm = np.maximum(np.square(big_a + x2 + h2) - 4.0 * x2 * h2, DISC_FLOOR)
+    ra = np.sqrt(big_a)
+    rational = h * (big_a - x2 + h2) / (big_a * pm)
+    return rational + np.arctan2(2.0 * h * ra, big_a + x2 - h2) / (2.0 * big_a * ra)
+
+
+def ellipse_sum(mx, my, bx, by, alpha, nodes=ELLIPSE_NODES):
+    """pi^-1 alpha^2 int int_E dx dy / (alpha^2 + x^2 + y^2)^2, the isotropic slope-space GGX
+    measure of the ellipse E with centre (mx, my) (mx, my >= 0) and semi-axes bx, by > 0: the
+    chord at height y in closed form (chord_integral), y by `nodes`-point Gauss-Legendre in s,
+    y = alpha tan s, which puts the nodes on the lobe however narrow it is against E. The range
+    of s is atan((my - by) / alpha) .. atan((my + by) / alpha), its width
+    atan2(2 by alpha, alpha^2 + my^2 - by^2) (no cancellation far from the lobe)."""
+    a2 = alpha * alpha
+    s0 = np.arctan((my - by) / alpha)
+    width = np.arctan2(2.0 * by * alpha, a2 + my * my - by * by)
+    t, w = np.polynomial.legendre.leggauss(int(nodes))
+    total = 0.0
+    for ti, wi in zip(t, w, strict=True):
+        s = s0 + 0.5 * (1.0 + ti) * width
+        y = alpha * np.tan(s)
+        dy = 0.5 * wi * width * alpha / np.square(np.cos(s))
+        u = (y - my) / by
+        half = bx * np.sqrt(np.maximum(1.0 - u * u, 0.0))
+        total = total + dy * chord_integral(mx, half, a2 + y * y)
+    return total * a2 / np.pi
+
+
+def ellipse_ndf(n, view, d, nh, vh, alpha, spread, radius=DISC_RADIUS, nodes=ELLIPSE_NODES):
+    """D of a uniform disc light (direction d (3,), RMS angle spread) at the pixels, sr^-1: GGX
+    averaged over the ellipse of the light's half vectors (semi-axes b_x = radius spread / 2 in
+    the plane of incidence, b_x / v.h across; module docstring), the closed-form mean over the
+    disc of radius b_x times the quadratures' ratio of the ellipse to that disc (exact at
+    v.h = 1 and for a point light, whatever the quadrature's own error there)."""
+    a2 = np.square(alpha)
+    bx = np.maximum(0.5 * radius * spread, SPREAD_MIN)
+    vhc = np.sqrt(np.maximum(vh * vh, VH2_MIN))
+    nh2, hx2, hy2 = _slopes(n, view, d, nh)
+    nh2s = np.maximum(nh2, NH2_MIN)
+    mx, my = np.sqrt(hx2 / nh2s), np.sqrt(hy2 / nh2s)
+    on_ellipse = ellipse_sum(mx, my, bx, bx / vhc, alpha, nodes)
+    on_disc = ellipse_sum(mx, my, bx, bx, alpha, nodes)
+    # mean_E / mean_disc = (sum_E / (pi bx by)) / (sum_disc / (pi bx^2)) = (sum_E / sum_disc) vh
+    ratio = np.where(on_disc > DISC_FLOOR, on_ellipse * vhc / np.maximum(on_disc, DISC_FLOOR), 1.0)
+    mean = disc_mean(mx * mx + my * my, bx * bx, a2) * ratio
+    return np.where(nh > 0.0, mean / np.square(nh2s), 0.0)
+
+
 def widened_ndf(n, view, d, nh, vh, alpha, spread, widen=WIDEN, across=True):
     """model="widened": D of light direction d (3,) at the pixels, sr^-1, the anisotropic
     widening of the module docstring (across=False: isotropic, alpha'^2 = alpha^2 + widen
@@ -204,16 +285,18 @@ def shade(
     each=False,
     widen_across=True,
     tail_reach=TAIL_REACH,
-    model="disc",
+    model="ellipse",
     disc_radius=DISC_RADIUS,
     aspect_falloff=ASPECT_FALLOFF,
+    ellipse_nodes=ELLIPSE_NODES,
 ):
     """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
     (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
     gates (P, L) or None (all 1). each=True: (L, P, 3), every light's L_j ungated.
-    model: "disc" (shipped; disc_radius, aspect_falloff: its constants, for studies) or
-    "widened" (before; studies), whose options are widen, widen_across (False: the isotropic
-    widening) and tail_reach (the tail cap's TAIL_REACH; None: the widening alone)."""
+    model: "ellipse" (shipped; disc_radius, ellipse_nodes: its constants, for studies), "disc"
+    (before; disc_radius, aspect_falloff) or "widened" (before that; studies), whose options are
+    widen, widen_across (False: the isotropic widening) and tail_reach (the tail cap's
+    TAIL_REACH; None: the widening alone)."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
     lights = as_array(lights)
@@ -238,7 +321,9 @@ def shade(
         h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
         nh = np.sum(n * h, -1)
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
-        if model == "disc":
+        if model == "ellipse":
+            dist = ellipse_ndf(n, v, d, nh, vh, alpha, spread, disc_radius, ellipse_nodes)
+        elif model == "disc":
             dist = disc_ndf(n, v, d, nh, vh, alpha, spread, disc_radius, aspect_falloff)
         else:
             dist = widened_ndf(n, v, d, nh, vh, alpha, spread, widen, widen_across)
