@@ -49,22 +49,17 @@ def smith_lambda(g, mu, alpha2):
     return g.math("DIVIDE", x, g.math("MULTIPLY", 2.0, g.math("ADD", 1.0, root)))
 
 
+def _square_less_4(g, s, p, q):
+    """max(s^2 - 4 p q, DISC_FLOOR): the closed forms' discriminants."""
+    four_pq = g.math("MULTIPLY", g.math("MULTIPLY", p, q), 4.0)
+    return g.math("MAXIMUM", g.math("SUBTRACT", g.math("MULTIPLY", s, s), four_pq), DISC_FLOOR)
+
+
 def disc_mean(g, d2, b2, a2):
     """Mean of the isotropic slope-space GGX over a disc (light_shading.disc_mean)."""
     p = g.math("ADD", a2, d2)
     pb = g.math("ADD", p, b2)
-    root = g.math(
-        "SQRT",
-        g.math(
-            "MAXIMUM",
-            g.math(
-                "SUBTRACT",
-                g.math("MULTIPLY", pb, pb),
-                g.math("MULTIPLY", 4.0, g.math("MULTIPLY", b2, d2)),
-            ),
-            DISC_FLOOR,
-        ),
-    )
+    root = g.math("SQRT", _square_less_4(g, pb, b2, d2))
     gap = g.math("SUBTRACT", p, b2)
     outside = g.math(
         "DIVIDE",
@@ -89,15 +84,7 @@ def chord_integral(g, x2, h, big_a, root_a, two_a_root):
     h2 = g.math("MULTIPLY", h, h)
     ax = g.math("ADD", big_a, x2)
     total = g.math("ADD", ax, h2)
-    pm = g.math(
-        "MAXIMUM",
-        g.math(
-            "SUBTRACT",
-            g.math("MULTIPLY", total, total),
-            g.math("MULTIPLY", g.math("MULTIPLY", x2, h2), 4.0),
-        ),
-        DISC_FLOOR,
-    )
+    pm = _square_less_4(g, total, x2, h2)
     rational = g.math(
         "DIVIDE",
         g.math("MULTIPLY", h, g.math("ADD", g.math("SUBTRACT", big_a, x2), h2)),

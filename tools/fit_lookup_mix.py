@@ -321,10 +321,7 @@ def main():
 
 def evaluate(tables, size):
     """Print the held-out table (TEST HDRIs) of every rung."""
-    print(
-        f"\nlights: disc model, DISC_RADIUS = {light_shading.DISC_RADIUS:.4f}, "
-        f"ASPECT_FALLOFF = {light_shading.ASPECT_FALLOFF}"
-    )
+    print(f"\nlights: {light_shading.shipped_model()}")
     print("\nSingle scatter, held-out HDRIs, relL2 / MRE (%), baked levels:\n")
     names = ("plain", "fit2", "lights+plain", "lights+fit2")
     print("| HDRI | rough | " + " | ".join(names) + " |")

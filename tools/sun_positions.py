@@ -2,7 +2,7 @@
 whether shading it as a disc helps (a study; nothing here ships).
 
     nice .venv/bin/python tools/sun_positions.py            # about 6 min
-    nice .venv/bin/python tools/sun_positions.py --disc     # + the disc model (about 12 min)
+    nice .venv/bin/python tools/sun_positions.py --disc     # + the mirror disc (about 12 min)
 
 tools/sun_case.py puts the 2-degree sun at one place (elevation 35, azimuth 30 degrees). At
 rough <= 0.1 its reflection on the 32 px probe is one or two pixels, which carry most of the
@@ -16,7 +16,7 @@ probe_reference.prefiltered_at) against the exact model. Prints relL2 % per posi
 median / max.
 
 --disc adds a model that is not shipped (the "mirror disc"; the shipped lights are
-light_shading's disc model, GGX averaged over the disc in closed form): compact lights out of
+light_shading's ellipse model, GGX averaged over the light's half vectors): compact lights out of
 every level, shaded below alpha = 2 rho (rho the light's angular radius from its solid angle)
 as a uniform disc, its radiance times E times the share of the lobe inside the disc (the lobe
 linearised about R: GGX slopes of width alpha map to offsets 2 m_x in the plane of incidence
@@ -52,7 +52,7 @@ from tools.sun_case import sun_env  # noqa: E402
 
 F1 = np.ones(3)
 ROUGH = (0.05, 0.1, 0.15, 0.2, 0.3)
-DISC_BLEND = (1.0, 2.0)  # alpha / rho where the disc model hands over to the point light
+DISC_BLEND = (1.0, 2.0)  # alpha / rho where the mirror disc hands over to the point light
 N_RAYS = 16
 
 
@@ -111,7 +111,7 @@ def _residual_table():
 
 def rung5(bake, normals, mu, rough, disc=False, widen=None):
     """Single scatter (F = 1) of rung 5 from a bake with lights, (P, 3); widen: None for the
-    shipped light model (light_shading's disc), else the widened model's widening (studies)."""
+    shipped light model (light_shading's ellipse), else the widened model's widening (studies)."""
     view = np.broadcast_to(pr.VIEW, normals.shape)
     refl = 2.0 * mu[:, None] * normals - pr.VIEW[None, :]
     lights = light_shading.as_array(bake.lights)
@@ -135,15 +135,24 @@ def main():
     ap.add_argument(
         "--widen",
         type=float,
-        help="shade the lights with the widened model (before the disc model) at this widening",
+        help="shade the lights with the widened model (before the disc and ellipse models) at "
+        "this widening",
+    )
+    ap.add_argument(
+        "--compact-ratio",
+        type=float,
+        help="EnvConfig.lights_compact_ratio of rung 5's bake (studies: 0 takes compact lights "
+        "out of every level)",
     )
     args = ap.parse_args()
     cfg = lights_config()
+    if args.compact_ratio is not None:
+        cfg = dataclasses.replace(cfg, lights_compact_ratio=args.compact_ratio)
     cfg_disc = dataclasses.replace(cfg, lights_compact_ratio=0.0)  # compact: out of every level
     normals, _, _, interior = pr.probe_pixels(32)
     _, _, mu = pr.local_frames(normals)
     refl = 2.0 * mu[:, None] * normals - pr.VIEW[None, :]
-    cols = ["rung 5", "floor"] + (["disc model"] if args.disc else [])
+    cols = ["rung 5", "floor"] + (["mirror disc"] if args.disc else [])
     per = {(c, r): [] for c in cols for r in ROUGH}
     print("| sun (elevation, azimuth) | rough | top pixel | " + " | ".join(cols) + " |")
     print("|---|---:|---:|" + "---:|" * len(cols))
@@ -159,7 +168,7 @@ def main():
                 "floor": e[:, None] * pr.prefiltered_at(env, refl, rough),
             }
             if args.disc:
-                got["disc model"] = rung5(lit_disc, normals, mu, rough, disc=True)
+                got["mirror disc"] = rung5(lit_disc, normals, mu, rough, disc=True)
             cells = []
             for c in cols:
                 rel = figures(got[c], ref, interior)[0]
@@ -176,7 +185,7 @@ def main():
         print(f"| {rough:.2f} | " + " | ".join(cells) + " |")
     if not args.disc:
         return 0
-    print("\nBundled HDRIs, 24 px, relL2 / MRE %: rung 5 as shipped -> the disc model\n")
+    print("\nBundled HDRIs, 24 px, relL2 / MRE %: rung 5 as shipped -> the mirror disc\n")
     print("| HDRI | " + " | ".join(f"rough {r:.2f}" for r in ROUGH[:4]) + " |")
     print("|---|" + "---:|" * 4)
     normals, _, _, interior = pr.probe_pixels(24)
