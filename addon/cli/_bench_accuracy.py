@@ -24,7 +24,8 @@ MRE = mean |a - b| / (|b| + 1e-3 mean b).
 
 Cost control: the reference uses zonal_height 64 (the lead's default is 128; the multiple and
 diffuse lobes are as wide as a cosine lobe; tools/make_accuracy_docs.py prints the difference
-for one case) and is cached in build/accuracy_cache/ keyed by every input.
+for one case) and is cached in build/accuracy_cache/ keyed by every input and by the source of
+the reference's modules (REFERENCE_MODULES).
 --quick: forest, gold and plastic, rough 0.2 and 1.0.
 """
 
@@ -75,6 +76,34 @@ def world_dir():
     return found
 
 
+#: The core modules the exact model's reference images are computed by (probe_reference and
+#: what it imports): their source is part of the cache key, so an edit of any of them computes
+#: the references again instead of reading images an older reference drew. (The training page
+#: generated at e924636 from a cache keyed without it read studio's rung 5 at rough 0.2 at
+#: 8.1 / 11.8%; the same commit with fresh references reads 3.3 / 10.0%: a stale entry is the
+#: likely cause, which this key rules out.)
+REFERENCE_MODULES = (
+    "probe_reference",
+    "ggx",
+    "kulla_conty",
+    "env/equirect",
+    "fresnel",
+    "model",
+    "quadrature",
+    "albedo",
+)
+
+
+def reference_code_hash():
+    """sha256 (16 hex digits) of the REFERENCE_MODULES' source files."""
+    core = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "core")
+    h = hashlib.sha256()
+    for name in REFERENCE_MODULES:
+        with open(os.path.join(core, *name.split("/")) + ".py", "rb") as f:
+            h.update(f.read())
+    return h.hexdigest()[:16]
+
+
 def _key(*parts):
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:20]
 
@@ -85,7 +114,7 @@ def reference(env, env_id, size, rough, r, g, rho, cache_dir=CACHE_DIR):
     from ..core.albedo import albedo_ss
     from ..core.model import Lobes
 
-    key = _key(env_id, size, rough, r, g, rho, ZONAL_HEIGHT, "v1")
+    key = _key(env_id, size, rough, r, g, rho, ZONAL_HEIGHT, reference_code_hash())
     path = os.path.join(cache_dir, f"{key}.npz")
     if os.path.isfile(path):
         CACHE_STATS["hit"] += 1
