@@ -238,6 +238,35 @@ def _disc_errors(mu_o, rough, span, **kw):
     return rel, mre
 
 
+@pytest.mark.parametrize("mu_o", [0.25, 0.35, 0.7])
+def test_the_lights_only_approximation_is_the_mean_of_ggx_over_the_light(mu_o):
+    """shade() keeps G2, F and 1 / (4 n.v) at the light's centre and models only D: with D the
+    mean of GGX over the disc's own half vectors (sampled on the reference's 48 x 48 polar grid,
+    so that only what shade() keeps at the centre differs) instead, a
+    1-degree disc reads within 0.1% relL2 of its exact single scatter even at grazing mu_o, so
+    a light model's error is its mean of GGX over the light (the disc model's circle erred 29.7%
+    at mu_o 0.25, rough 0.1)."""
+    from addon.core import ggx
+
+    for rough in (0.05, 0.1, 0.2):
+        n, v, ref, row = pr.disc_light_case(mu_o, rough)
+        l0, rho, alpha = row[0, :3], np.radians(1.0), rough * rough
+        t = np.cross(l0, [0.0, 0.0, 1.0])
+        t /= np.linalg.norm(t)
+        u = np.cross(l0, t)
+        r = (np.sqrt((np.arange(48) + 0.5) / 48) * rho)[None, :]
+        ph = ((np.arange(48) + 0.5) / 48 * 2.0 * np.pi)[:, None]
+        ring = np.cos(ph)[..., None] * t + np.sin(ph)[..., None] * u
+        dirs = (np.cos(r)[..., None] * l0 + np.sin(r)[..., None] * ring).reshape(-1, 3)
+        h = v[:1] + dirs
+        h /= np.linalg.norm(h, axis=1, keepdims=True)
+        mean_d = ggx.ndf(n @ h.T, alpha).mean(1)
+        nv, nl = np.maximum(n @ v[0], ggx.MU_MIN), n @ l0
+        g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
+        got = np.where(nl > 0, mean_d * g2 / (4.0 * nv), 0.0) * row[0, 4]
+        assert np.linalg.norm(got - ref) / np.linalg.norm(ref) < 1e-3, (rough, mu_o)
+
+
 def test_the_chord_integral_is_the_integral_along_the_chord():
     """light_shading.chord_integral against a fine midpoint rule of dt / (A + t^2)^2, with the
     lobe inside the chord (h^2 > A + x^2: the atan2 branch past pi / 2), beside it, far out in
