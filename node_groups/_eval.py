@@ -84,6 +84,7 @@ MATH = {
     "LOGARITHM": lambda a, b, c: _log(a, b),
     "TANGENT": lambda a, b, c: np.tan(a),
     "COSINE": lambda a, b, c: np.cos(a),
+    "SINE": lambda a, b, c: np.sin(a),
     "ARCSINE": lambda a, b, c: np.where(np.abs(a) <= 1.0, np.arcsin(np.clip(a, -1, 1)), 0.0),
 }
 

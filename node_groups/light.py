@@ -1,23 +1,22 @@
 """`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
 
-    L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
-    D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
-    of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
-    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
-    m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
-    vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
-    D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S(b_y) / S(b_x)) vh / max(n.h^2, NH2_MIN)^2,
-    mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
-    (root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2),
-    S(b) = sum_i dy_i C(m_x, b_x sqrt(1 - ((y_i - m_y) / b)^2), alpha^2 + y_i^2) over
-    ELLIPSE_NODES Gauss-Legendre nodes in s (y = alpha tan s, s from atan((m_y - b) / alpha) over
-    atan2(2 b alpha, alpha^2 + m_y^2 - b^2)), C the chord integral
-    h (A - x^2 + h^2) / (A P M) + atan2(2 h sqrt A, A + x^2 - h^2) / (2 A^1.5)
+L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
+D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
+of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
+h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
+m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
+vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
+D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S(b_y) / S(b_x)) vh / max(n.h^2, NH2_MIN)^2,
+mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
+(root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2),
+S(b) = sum_i dy_i C(m_x, b_x sqrt(1 - ((y_i - m_y) / b)^2), alpha^2 + y_i^2) over
+ELLIPSE_NODES Gauss-Legendre nodes in s (y = alpha tan s, s = s_c + d, s_c = atan(m_y / alpha),
+d from -atan2(b alpha, alpha^2 + m_y^2 - m_y b) to atan2(b alpha, alpha^2 + m_y^2 + m_y b),
+y_i - m_y = alpha sin d / (cos s cos s_c)), C the chord integral
+((d - sin d) + 2 sin^2(phi) sin d) / (2 A^1.5), d = atan2(2 h sqrt A, A + x^2 - h^2),
+phi = (atan2(sqrt A, x - h) + atan2(sqrt A, x + h)) / 2, d - sin d by its series below
+SERIES_BELOW
 
-D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
-x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
-approximate conductor Fresnel of Gulbrandsen's (n, k) (fresnel.fresnel_conductor_approx), per
-channel from N and NK2 = n^2 + k^2. Mirrors addon/core/light_shading.shade (tests compare them).
 """
 
 import math
@@ -28,11 +27,12 @@ from ._spec import Graph
 
 NAME = ".IW Light"
 VERSION = 5  # 5: the ellipse model
-#: = addon.core.light_shading.DISC_RADIUS, ELLIPSE_NODES, SPREAD_MIN, VH2_MIN,
+#: = addon.core.light_shading.DISC_RADIUS, ELLIPSE_NODES, SPREAD_MIN, SERIES_BELOW, VH2_MIN,
 #: CROSS2_MIN, NH2_MIN, DISC_FLOOR and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
 DISC_RADIUS = math.sqrt(2.0)
 ELLIPSE_NODES = 4
 SPREAD_MIN = 1e-6
+SERIES_BELOW = 0.5
 VH2_MIN = 0.05
 CROSS2_MIN = 1e-12
 NH2_MIN = 1e-12
@@ -78,50 +78,63 @@ def disc_mean(g, d2, b2, a2):
     return g.math("MULTIPLY_ADD", sel, g.math("SUBTRACT", inside, outside), outside)
 
 
-def chord_integral(g, x2, h, big_a, root_a, two_a_root):
-    """int_{x-h}^{x+h} dt / (A + t^2)^2 (light_shading.chord_integral), from x^2, h, A, sqrt A
-    and 2 A sqrt A."""
-    h2 = g.math("MULTIPLY", h, h)
-    ax = g.math("ADD", big_a, x2)
-    total = g.math("ADD", ax, h2)
-    pm = _square_less_4(g, total, x2, h2)
-    rational = g.math(
-        "DIVIDE",
-        g.math("MULTIPLY", h, g.math("ADD", g.math("SUBTRACT", big_a, x2), h2)),
-        g.math("MULTIPLY", big_a, pm),
-    )
-    angle = g.math(
+def chord_integral(g, x, h, big_a, root_a, two_a_root):
+    """int_{x-h}^{x+h} dt / (A + t^2)^2 (light_shading.chord_integral), from x, h, A, sqrt A and
+    2 A sqrt A: ((d - sin d) + 2 sin^2(phi) sin d) / (2 A^1.5), d - sin d by its series below
+    SERIES_BELOW."""
+    d = g.math(
         "ARCTAN2",
         g.math("MULTIPLY", g.math("MULTIPLY", h, root_a), 2.0),
-        g.math("SUBTRACT", ax, h2),
+        g.math("SUBTRACT", g.math("MULTIPLY_ADD", x, x, big_a), g.math("MULTIPLY", h, h)),
     )
-    return g.math("ADD", rational, g.math("DIVIDE", angle, two_a_root))
+    phi = g.math(
+        "ADD",
+        g.math("ARCTAN2", root_a, g.math("SUBTRACT", x, h)),
+        g.math("ARCTAN2", root_a, g.math("ADD", x, h)),
+    )
+    sin_phi = g.math("SINE", g.math("MULTIPLY", phi, 0.5))
+    d2 = g.math("MULTIPLY", d, d)
+    # d^3 / 6 (1 - d^2 / 20 (1 - d^2 / 42))
+    inner = g.math("MULTIPLY_ADD", d2, -1.0 / 42.0, 1.0)
+    series = g.math("MULTIPLY_ADD", g.math("MULTIPLY", d2, inner), -1.0 / 20.0, 1.0)
+    series = g.math("MULTIPLY", g.math("MULTIPLY", d2, d), g.math("MULTIPLY", series, 1.0 / 6.0))
+    sin_d = g.math("SINE", d)
+    direct = g.math("SUBTRACT", d, sin_d)
+    small = g.math("LESS_THAN", d, SERIES_BELOW)
+    d_less_sin = g.math("MULTIPLY_ADD", small, g.math("SUBTRACT", series, direct), direct)
+    spread = g.math("MULTIPLY", g.math("MULTIPLY", sin_phi, sin_phi), 2.0)
+    return g.math("DIVIDE", g.math("MULTIPLY_ADD", spread, sin_d, d_less_sin), two_a_root)
 
 
-def ellipse_sum(g, mx2, my, bx, by, alpha, a2, nodes=ELLIPSE_NODES):
-    """The GGX measure of the ellipse (light_shading.ellipse_sum) without its a^2 / pi."""
-    s0 = g.math("ARCTAN2", g.math("SUBTRACT", my, by), alpha)
-    width = g.math(
-        "ARCTAN2",
-        g.math("MULTIPLY", g.math("MULTIPLY", by, alpha), 2.0),
-        g.math("SUBTRACT", g.math("MULTIPLY_ADD", my, my, a2), g.math("MULTIPLY", by, by)),
-    )
+def ellipse_sum(g, mx, my, bx, by, alpha, a2, nodes=ELLIPSE_NODES):
+    """The GGX measure of the ellipse (light_shading.ellipse_sum) without its a^2 / pi: the nodes
+    at offsets d from s_c = atan(my / alpha), y - my = alpha sin d / (cos s cos s_c)."""
+    centre = g.math("ARCTAN2", my, alpha)
+    cos_c = g.math("COSINE", centre)
+    by_a = g.math("MULTIPLY", by, alpha)
+    r2 = g.math("MULTIPLY_ADD", my, my, a2)
+    my_by = g.math("MULTIPLY", my, by)
+    lo = g.math("MULTIPLY", g.math("ARCTAN2", by_a, g.math("SUBTRACT", r2, my_by)), -1.0)
+    width = g.math("SUBTRACT", g.math("ARCTAN2", by_a, g.math("ADD", r2, my_by)), lo)
     width_a = g.math("MULTIPLY", width, alpha)
     total = None
     for ti, wi in zip(*np.polynomial.legendre.leggauss(int(nodes)), strict=True):
-        s = g.math("MULTIPLY_ADD", width, 0.5 * (1.0 + float(ti)), s0)
-        y = g.math("MULTIPLY", alpha, g.math("TANGENT", s))
-        c = g.math("COSINE", s)
+        d = g.math("MULTIPLY_ADD", width, 0.5 * (1.0 + float(ti)), lo)
+        c = g.math("COSINE", g.math("ADD", centre, d))
+        offset = g.math(
+            "DIVIDE", g.math("MULTIPLY", alpha, g.math("SINE", d)), g.math("MULTIPLY", c, cos_c)
+        )
+        y = g.math("ADD", my, offset)
         dy = g.math(
             "DIVIDE", g.math("MULTIPLY", width_a, 0.5 * float(wi)), g.math("MULTIPLY", c, c)
         )
-        u = g.math("DIVIDE", g.math("SUBTRACT", y, my), by)
+        u = g.math("DIVIDE", offset, by)
         inside = g.math("MAXIMUM", g.math("SUBTRACT", 1.0, g.math("MULTIPLY", u, u)), 0.0)
         half = g.math("MULTIPLY", bx, g.math("SQRT", inside))
         big_a = g.math("MULTIPLY_ADD", y, y, a2)
         root_a = g.math("SQRT", big_a)
         two_a_root = g.math("MULTIPLY", g.math("MULTIPLY", big_a, root_a), 2.0)
-        term = g.math("MULTIPLY", dy, chord_integral(g, mx2, half, big_a, root_a, two_a_root))
+        term = g.math("MULTIPLY", dy, chord_integral(g, mx, half, big_a, root_a, two_a_root))
         total = term if total is None else g.math("ADD", total, term)
     return total
 
@@ -141,9 +154,9 @@ def ellipse_ndf(g, n, v, ldir, nh, vh, alpha, a2, theta):
     nh2s = g.math("MAXIMUM", nh2, NH2_MIN)
     mx2 = g.math("DIVIDE", hx2, nh2s)
     my2 = g.math("DIVIDE", hy2, nh2s)
-    my = g.math("SQRT", my2)
-    on_ellipse = ellipse_sum(g, mx2, my, bx, g.math("DIVIDE", bx, vhc), alpha, a2)
-    on_disc = ellipse_sum(g, mx2, my, bx, bx, alpha, a2)
+    mx, my = g.math("SQRT", mx2), g.math("SQRT", my2)
+    on_ellipse = ellipse_sum(g, mx, my, bx, g.math("DIVIDE", bx, vhc), alpha, a2)
+    on_disc = ellipse_sum(g, mx, my, bx, bx, alpha, a2)
     # (sum_E / sum_disc) vh; 1 where the disc's sum is 0 (light_shading.ellipse_ndf)
     some = g.math("GREATER_THAN", on_disc, DISC_FLOOR)
     ratio = g.math(

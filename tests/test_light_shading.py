@@ -319,6 +319,36 @@ def test_the_ellipse_sum_is_the_ggx_measure_of_an_ellipse():
         assert abs(fine / want - 1.0) < 2e-3, (mx, my, bx, by, a, fine, want)
 
 
+def test_the_ellipse_quadrature_keeps_float32_precision():
+    """The node group computes in float32. Its quadratures' ratio, ellipse over disc, stays
+    within 0.5% of float64 over slopes m_x, m_y in 0..10, alpha 1e-3..1, b_x 1e-6..0.1 (a point
+    light to 11 degrees) and v.h 0.22..1 (measured 0.24%, where the disc's edge crosses a lobe
+    100 times narrower than the light). Two forms failed it: nodes at absolute s, whose float32
+    rounding put a point-like light's nodes off its chords (79% at m_y 4.6, alpha 1), and the
+    chord as the antiderivative's difference, whose two terms cancel far from the lobe
+    (x >> sqrt A: 1170% at m_x 10, alpha 1e-3)."""
+    grid = np.meshgrid(
+        np.r_[0.0, np.logspace(-3, 1, 13)],
+        np.r_[0.0, np.logspace(-3, 1, 13)],
+        [1e-3, 0.01, 0.1, 1.0],
+        [1e-6, 1e-3, 1e-2, 0.1],
+        [0.2236, 0.5, 1.0],
+        indexing="ij",
+    )
+    mx, my, a, bx, vh = (q.ravel() for q in grid)
+
+    def ratio(t):
+        args = [t(q) for q in (mx, my, bx, bx / vh, a)]
+        on_ellipse = light_shading.ellipse_sum(*args)
+        on_disc = light_shading.ellipse_sum(args[0], args[1], args[2], args[2], args[4])
+        return on_ellipse * t(vh) / on_disc
+
+    with np.errstate(all="ignore"):
+        r32, r64 = ratio(np.float32).astype(np.float64), ratio(np.float64)
+    assert np.all(np.isfinite(r32))
+    assert np.max(np.abs(r32 / r64 - 1.0)) < 5e-3
+
+
 def test_the_ellipse_model_is_the_closed_form_on_a_round_disc_and_for_a_point():
     """At v.h = 1 the half vectors' ellipse is the disc, and the ellipse model's quadratures'
     ratio is 1: it is the closed form disc_mean (the disc model there); spread 0 is the point

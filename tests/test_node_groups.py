@@ -476,6 +476,7 @@ def test_light_constants_agree_with_the_core():
     assert light.DISC_RADIUS == light_shading.DISC_RADIUS
     assert light.ELLIPSE_NODES == light_shading.ELLIPSE_NODES
     assert light.SPREAD_MIN == light_shading.SPREAD_MIN
+    assert light.SERIES_BELOW == light_shading.SERIES_BELOW
     assert light.VH2_MIN == light_shading.VH2_MIN
     assert light.CROSS2_MIN == light_shading.CROSS2_MIN
     assert light.NH2_MIN == light_shading.NH2_MIN

@@ -191,36 +191,55 @@ def shipped_model():
     return {"model": MODELS[0], "disc_radius": DISC_RADIUS, "ellipse_nodes": ELLIPSE_NODES}
 
 
-def chord_integral(x, h, big_a):
-    """int_{x-h}^{x+h} dt / (A + t^2)^2 for h >= 0, A > 0, without cancellation (the difference
-    of the antiderivative t / (2A (A + t^2)) + atan(t / sqrt A) / (2 A^1.5) taken in closed form):
+#: Below this angle chord_integral takes d - sin d from its series (no cancellation).
+SERIES_BELOW = 0.5
 
-        h (A - x^2 + h^2) / (A P M) + atan2(2 h sqrt A, A + x^2 - h^2) / (2 A^1.5),
-        P M = (A + (x + h)^2) (A + (x - h)^2) = (A + x^2 + h^2)^2 - 4 x^2 h^2."""
-    x2, h2 = x * x, h * h
-    pm = np.maximum(np.square(big_a + x2 + h2) - 4.0 * x2 * h2, DISC_FLOOR)
+
+def chord_integral(x, h, big_a):
+    """int_{x-h}^{x+h} dt / (A + t^2)^2 for h >= 0, A > 0, without cancellation. With
+    t = sqrt A tan theta it is (d + cos(theta_1 + theta_2) sin d) / (2 A^1.5), d = theta_2 -
+    theta_1, which is written as
+
+        ((d - sin d) + 2 sin^2(phi) sin d) / (2 A^1.5),
+        d = atan2(2 h sqrt A, A + x^2 - h^2),
+        phi = (atan2(sqrt A, x - h) + atan2(sqrt A, x + h)) / 2
+
+    (phi is half the sum of the chord ends' angles from the t axis, small far from the lobe, where
+    the antiderivative's two terms would cancel), d - sin d from its series below SERIES_BELOW."""
     ra = np.sqrt(big_a)
-    rational = h * (big_a - x2 + h2) / (big_a * pm)
-    return rational + np.arctan2(2.0 * h * ra, big_a + x2 - h2) / (2.0 * big_a * ra)
+    d = np.arctan2(2.0 * h * ra, big_a + x * x - h * h)
+    phi = 0.5 * (np.arctan2(ra, x - h) + np.arctan2(ra, x + h))
+    d2 = d * d
+    series = d * d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0))
+    d_less_sin = np.where(d < SERIES_BELOW, series, d - np.sin(d))
+    return (d_less_sin + 2.0 * np.square(np.sin(phi)) * np.sin(d)) / (2.0 * big_a * ra)
 
 
 def ellipse_sum(mx, my, bx, by, alpha, nodes=ELLIPSE_NODES):
     """pi^-1 alpha^2 int int_E dx dy / (alpha^2 + x^2 + y^2)^2, the isotropic slope-space GGX
     measure of the ellipse E with centre (mx, my) (mx, my >= 0) and semi-axes bx, by > 0: the
     chord at height y in closed form (chord_integral), y by `nodes`-point Gauss-Legendre in s,
-    y = alpha tan s, which puts the nodes on the lobe however narrow it is against E. The range
-    of s is atan((my - by) / alpha) .. atan((my + by) / alpha), its width
-    atan2(2 by alpha, alpha^2 + my^2 - by^2) (no cancellation far from the lobe)."""
+    y = alpha tan s, which puts the nodes on the lobe however narrow it is against E.
+
+    s runs over s_c + d with s_c = atan(my / alpha) and d from -atan2(by alpha, alpha^2 + my^2 -
+    my by) to atan2(by alpha, alpha^2 + my^2 + my by), and each node's offset from the centre is
+    y - my = alpha sin d / (cos s cos s_c): no difference of nearly equal numbers, so a light
+    far smaller than its distance from the lobe (by << my, float32 in the node group) keeps its
+    nodes on its chords."""
     a2 = alpha * alpha
-    s0 = np.arctan((my - by) / alpha)
-    width = np.arctan2(2.0 * by * alpha, a2 + my * my - by * by)
+    centre = np.arctan2(my, alpha)
+    cos_c = np.cos(centre)
+    lo = -np.arctan2(by * alpha, a2 + my * my - my * by)
+    width = np.arctan2(by * alpha, a2 + my * my + my * by) - lo
     t, w = np.polynomial.legendre.leggauss(int(nodes))
     total = 0.0
     for ti, wi in zip(t, w, strict=True):
-        s = s0 + 0.5 * (1.0 + ti) * width
-        y = alpha * np.tan(s)
-        dy = 0.5 * wi * width * alpha / np.square(np.cos(s))
-        u = (y - my) / by
+        d = lo + 0.5 * (1.0 + ti) * width
+        cos_s = np.cos(centre + d)
+        offset = alpha * np.sin(d) / (cos_s * cos_c)
+        y = my + offset
+        dy = 0.5 * wi * width * alpha / np.square(cos_s)
+        u = offset / by
         half = bx * np.sqrt(np.maximum(1.0 - u * u, 0.0))
         total = total + dy * chord_integral(mx, half, a2 + y * y)
     return total * a2 / np.pi
