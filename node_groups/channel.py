@@ -55,15 +55,21 @@ R_MAX = 1.0 - 1e-6
 E = 2.718281828459045
 
 
-def tint_coordinate(g, r, gt):
-    """y = ln(n_max / n) / ln(n_max / n_min) with n = n_min + (1 - g) (n_max - n_min),
-    n_min = (1 - r) / (1 + r), n_max = (1 + sqrt r) / (1 - sqrt r), r <= R_MAX: the node form of
-    addon.core.fresnel.tint_coordinate (y = 0 where the range is empty, r = 0: the tables do not
-    depend on g there). Both logarithms' arguments are >= 1."""
+def ior_range(g, r):
+    """(n_min, n_max) of Gulbrandsen's IOR range at reflectivity r (r clamped to R_MAX):
+    (1 - r) / (1 + r) and (1 + sqrt r) / (1 - sqrt r) (addon.core.fresnel.n_min, n_max)."""
     rc = g.math("MINIMUM", r, R_MAX)
     s = g.math("SQRT", rc)
-    hi = g.math("DIVIDE", g.math("ADD", 1.0, s), g.math("SUBTRACT", 1.0, s))
-    lo = g.math("DIVIDE", g.math("SUBTRACT", 1.0, rc), g.math("ADD", 1.0, rc))
+    n_min = g.math("DIVIDE", g.math("SUBTRACT", 1.0, rc), g.math("ADD", 1.0, rc))
+    n_max = g.math("DIVIDE", g.math("ADD", 1.0, s), g.math("SUBTRACT", 1.0, s))
+    return n_min, n_max
+
+
+def tint_coordinate(g, r, gt):
+    """y = ln(n_max / n) / ln(n_max / n_min) with n = n_min + (1 - g) (n_max - n_min) over
+    ior_range(r): the node form of addon.core.fresnel.tint_coordinate (y = 0 where the range is
+    empty, r = 0: the tables do not depend on g there). Both logarithms' arguments are >= 1."""
+    lo, hi = ior_range(g, r)
     n = g.math("MULTIPLY_ADD", g.math("SUBTRACT", 1.0, gt), g.math("SUBTRACT", hi, lo), lo)
     top = g.math("LOGARITHM", g.math("DIVIDE", hi, n), E)
     span = g.math("LOGARITHM", g.math("DIVIDE", hi, lo), E)

@@ -1,22 +1,26 @@
 """`.IW Light`: one extracted light shaded with the exact single-scatter BRDF (issue 4, rung 5).
 
-L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
-D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
-of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
-h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
-m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
-vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
-D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S(b_y) / S(b_x)) vh / max(n.h^2, NH2_MIN)^2,
-mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
-(root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2),
-S(b) = sum_i dy_i C(m_x, b_x sqrt(1 - ((y_i - m_y) / b)^2), alpha^2 + y_i^2) over
-ELLIPSE_NODES Gauss-Legendre nodes in s (y = alpha tan s, s = s_c + d, s_c = atan(m_y / alpha),
-d from -atan2(b alpha, alpha^2 + m_y^2 - m_y b) to atan2(b alpha, alpha^2 + m_y^2 + m_y b),
-y_i - m_y = alpha sin d / (cos s cos s_c)), C the chord integral
-((d - sin d) + 2 sin^2(phi) sin d) / (2 A^1.5), d = atan2(2 h sqrt A, A + x^2 - h^2),
-phi = (atan2(sqrt A, x - h) + atan2(sqrt A, x + h)) / 2, d - sin d by its series below
-SERIES_BELOW
+    L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
+    D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
+    of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
+    h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
+    m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
+    vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
+    D = mean(m_x^2 + m_y^2, b_x^2, alpha^2) (S(b_y) / S(b_x)) vh / max(n.h^2, NH2_MIN)^2,
+    mean(d2, b2, a2) = 2 a2 / (pi root (root + p - b2)) for p = a2 + d2 >= b2, else
+    (root + b2 - p) / (2 pi b2 root); root = sqrt((p + b2)^2 - 4 b2 d2),
+    S(b) = sum_i dy_i C(m_x, b_x sqrt(1 - ((y_i - m_y) / b)^2), alpha^2 + y_i^2) over
+    ELLIPSE_NODES Gauss-Legendre nodes in s (y = alpha tan s, s = s_c + d, s_c = atan(m_y /
+    alpha), d from -atan2(b alpha, alpha^2 + m_y^2 - m_y b) to atan2(b alpha, alpha^2 + m_y^2 +
+    m_y b), y_i - m_y = alpha sin d / (cos s cos s_c)), C the chord integral
+    ((d - sin d) + 2 sin^2(phi) sin d) / (2 A^1.5), d = atan2(2 h sqrt A, A + x^2 - h^2),
+    phi = (atan2(sqrt A, x - h) + atan2(sqrt A, x + h)) / 2, d - sin d by its series below
+    SERIES_BELOW
 
+D is GGX, G2 height-correlated Smith with Lambda = x / (2 (1 + sqrt(1 + x))),
+x = alpha^2 (1 - mu^2) / mu^2 (ggx.smith_lambda, no cancellation), mu >= MU_MIN; F is the
+approximate conductor Fresnel of Gulbrandsen's (n, k) (fresnel.fresnel_conductor_approx), per
+channel from N and NK2 = n^2 + k^2. Mirrors addon/core/light_shading.shade (tests compare them).
 """
 
 import math
@@ -24,6 +28,7 @@ import math
 import numpy as np
 
 from ._spec import Graph
+from .channel import ior_range
 
 NAME = ".IW Light"
 VERSION = 5  # 5: the ellipse model
@@ -222,13 +227,10 @@ def build():
 
 def ior_terms(g, r, tint):
     """(N, NK2) per channel from Gulbrandsen's reflectivity r and edge tint (fresnel.rg_to_nk),
-    scalars per channel -> two vectors. R_MAX = 1 - 1e-6 as in the core."""
+    scalars per channel -> two vectors (channel.ior_range: r clamped to R_MAX as in the core)."""
     ns, nk2s = [], []
     for c in range(3):
-        rc = g.math("MINIMUM", r[c], 1.0 - 1e-6)
-        sr = g.math("SQRT", rc)
-        n_min = g.math("DIVIDE", g.math("SUBTRACT", 1.0, rc), g.math("ADD", 1.0, rc))
-        n_max = g.math("DIVIDE", g.math("ADD", 1.0, sr), g.math("SUBTRACT", 1.0, sr))
+        n_min, n_max = ior_range(g, r[c])
         n = g.math("MULTIPLY_ADD", tint[c], g.math("SUBTRACT", n_min, n_max), n_max)
         k2 = g.math(
             "MULTIPLY",

@@ -88,8 +88,8 @@ def tint_coordinate(r, g):
     r 0.967, g 0.9992; copper's 0.935, 0.9966). A 32 x 32 bilinear F_avg over (r, g) errs by
     up to 1.0e-2 there, over (r, y) by 6.4e-4 (tests/test_tables.py); the rank-4 E_F's largest
     relative error at metal-like points falls from 1.9 % to 0.8 % (`python -m addon bench
-    fresnel`, its second table). The
-    node group computes the same expression (node_groups/channel.py).
+    fresnel`, its second table). The node group computes the same expression
+    (node_groups/channel.py).
     """
     r, g = _rg(r, g)
     lo, hi = n_min(r), n_max(r)

@@ -100,6 +100,9 @@ MODELS = ("ellipse", "disc", "widened")
 ELLIPSE_NODES = 4
 #: model="ellipse": floor of the disc's half-vector radius b_x (a point light, spread 0).
 SPREAD_MIN = 1e-6
+#: model="ellipse": below this angle chord_integral takes d - sin d from its series (no
+#: cancellation).
+SERIES_BELOW = 0.5
 #: model="widened": alpha_x^2 = alpha^2 + WIDEN sigma^2 (measured: tools/light_sweep.py).
 WIDEN = 0.375
 #: Floor of (v.h)^2 in the across-plane stretch (grazing half angles).
@@ -189,10 +192,6 @@ def shipped_model():
     """The shipped light model and its constants, as luts/lookup_mix.json records the model its
     residual table was fitted with (tools/fit_lookup_mix.py; a test compares them)."""
     return {"model": MODELS[0], "disc_radius": DISC_RADIUS, "ellipse_nodes": ELLIPSE_NODES}
-
-
-#: Below this angle chord_integral takes d - sin d from its series (no cancellation).
-SERIES_BELOW = 0.5
 
 
 def chord_integral(x, h, big_a):
