@@ -124,11 +124,13 @@ def test_F_avg_interpolates_to_1e_3_near_edgetint_1(shipped):
     r, g = hard_tints()
     exact = albedo.f_avg(r, g)
     got = ef_basis.bilinear_nodes(arrays["F_avg"], r, fresnel.tint_coordinate(r, g))[:, 0]
+    print(f"F_avg bilinear max error: at (r, y) {np.abs(got - exact).max():.2e}", end="")
     assert np.abs(got - exact).max() < 1e-3
     # The same table size along g itself: the error this coordinate removes.
     ax = luts.axis(arrays["F_avg"].shape[0])
     rr, gg = np.meshgrid(ax, ax, indexing="xy")
     along_g = ef_basis.bilinear_nodes(albedo.f_avg(rr, gg)[..., None], r, g)[:, 0]
+    print(f", along g {np.abs(along_g - exact).max():.2e}")
     assert np.abs(along_g - exact).max() > 5e-3
 
 
