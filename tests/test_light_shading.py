@@ -171,18 +171,21 @@ def test_free_rows_never_read_below_the_first_copied_level():
     first = lookup_mix.free_first_level(levels, free_rough, table)
     rough = np.linspace(0.0, 1.0, 1001)
     i0, f = lookup_mix.rows_at(table, rough)
-    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    keys, w = lookup_mix.per_node_keys(table["keys"]), np.asarray(table["weights"])
     row_rough = np.asarray(table["rough"])
     checked = 0
-    for dr, share in ((0, 1.0 - f), (1, f)):
-        row = i0 + dr
-        for k in range(keys.shape[1]):
-            read = (w[row, :, k].max(axis=1) > 0) & (share > 0)
-            read &= lookup_mix.is_free(row_rough[row], free_rough)
-            x = np.clip(keys[row, k, 1] * rough, 0.0, 1.0)[read]
-            c = np.interp(x, levels, np.arange(len(levels)))
-            assert np.all(np.floor(c + 1e-9) >= first), (k, x.min())
-            checked += x.size
+    for mu in np.linspace(0.0, 1.0, 33):  # the keys (t, s) interpolate between mu nodes
+        hm = lookup_mix.hat(np.full(rough.shape, mu), lookup_mix.MU_NODES)
+        for dr, share in ((0, 1.0 - f), (1, f)):
+            row = i0 + dr
+            for k in range(keys.shape[1]):
+                read = (np.einsum("pm,pm->p", hm, w[row, :, k]) > 0) & (share > 0)
+                read &= lookup_mix.is_free(row_rough[row], free_rough)
+                s = np.einsum("pm,pm->p", hm, keys[row, k, :, 1])
+                x = np.clip(s * rough, 0.0, 1.0)[read]
+                c = np.interp(x, levels, np.arange(len(levels)))
+                assert np.all(np.floor(c + 1e-9) >= first), (k, x.min())
+                checked += x.size
     assert checked > 0
 
 

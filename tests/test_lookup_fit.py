@@ -1,5 +1,6 @@
-"""The offline fit of the lookup mixtures (lookup_mix.fit_row): a planted mixture of candidate
-lookups into synthetic "levels" is found again, keys and weights."""
+"""The offline fit of the lookup mixtures (lookup_mix.fit_row, refine_row): a planted mixture of
+candidate lookups into synthetic "levels" is found again, keys and weights; a planted mixture
+whose keys change with mu_o is found again by the refinement of the keys per mu node."""
 
 from types import SimpleNamespace
 
@@ -25,17 +26,21 @@ def _levels(lobe):
     return level_mix
 
 
-def _case(lobe):
+def _case(lobe, planted=None):
+    """planted: keys (3, n_mu, 2) per mu node (hat-interpolated), default PLANTED at every node."""
     normals, _, _, interior = pr.probe_pixels(16)
     _, _, mu = pr.local_frames(normals)
     refl = 2.0 * mu[:, None] * normals - pr.VIEW[None, :]
     e = 0.5 + 0.5 * mu
     level_mix = _levels(lobe / np.linalg.norm(lobe))
+    if planted is None:
+        planted = np.repeat(np.array(PLANTED)[:, None, :], len(lookup_mix.MU_NODES), axis=1)
+    hm = lookup_mix.hat(mu, lookup_mix.MU_NODES)
     y = sum(
         w
         * e[:, None]
-        * level_mix(np.full(mu.shape, s * ROUGH), lookup_mix.lerp_dirs(normals, refl, t))
-        for (t, s), w in zip(PLANTED, WEIGHTS, strict=True)
+        * level_mix((hm @ keys[:, 1]) * ROUGH, lookup_mix.lerp_dirs(normals, refl, hm @ keys[:, 0]))
+        for keys, w in zip(planted, WEIGHTS, strict=True)
     )[interior].ravel()
     return SimpleNamespace(
         normals=normals,
@@ -76,3 +81,42 @@ def test_a_planted_mixture_is_found_again():
     greedy_keys, _, greedy_rss, _ = lookup_mix.fit_row(cases, ROUGH, k=3, beam=1)
     assert sorted(map(tuple, greedy_keys.tolist())) != sorted(PLANTED)
     assert greedy_rss > 1e-6 * yy
+
+
+LOBES = ((0.3, -0.8, 0.5), (-0.6, -0.5, 0.2), (0.1, -0.2, 0.9))
+
+
+def test_refining_the_keys_per_mu_node_follows_keys_that_change_with_mu():
+    """The planted lookups lean further towards R and widen at mu_o >= 0.75 (t + 0.125, s x
+    1.15: steps of refine_row's first sweep). From the planted keys held the same at every node
+    (what fit_row can pick), whose best weights leave a residual, refine_row lowers the residual
+    more than tenfold and moves the keys where the planted ones have moved: at the nodes mu_o
+    0.875 and 1, which the probe pins down (hat mass >= 50 pixels) and whose neighbours moved
+    too, they come within 0.04 of the planted keys. It is a local search (one coordinate at a
+    time): it stops short of the exact keys (measured: residual 3% of the start's with up to 4
+    sweeps per step, 9% with one), and from other starting keys it stops in another minimum."""
+    n_mu = len(lookup_mix.MU_NODES)
+    planted = np.repeat(np.array(PLANTED, float)[:, None, :], n_mu, axis=1)
+    high = np.asarray(lookup_mix.MU_NODES) >= 0.75
+    planted[1, high, 0] += 0.125
+    planted[2, high, 1] *= 1.15
+    cases = [_case(np.array(d, float), planted) for d in LOBES]
+    start = np.array(PLANTED, float)
+    same, _, rss, yy = lookup_mix.refine_row(cases, ROUGH, start, steps=())
+    np.testing.assert_array_equal(same, np.repeat(start[:, None], n_mu, axis=1))
+    assert rss > 1e-5 * yy  # one key per lookup misses the planted mixture
+    refined, weights, rss_refined, _ = lookup_mix.refine_row(cases, ROUGH, start, max_sweeps=4)
+    assert refined.shape == (3, n_mu, 2)
+    assert rss_refined < 0.1 * rss
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-12)
+    mass = sum(lookup_mix.hat(c.mu[c.interior], lookup_mix.MU_NODES).sum(0) for c in cases)
+    top = np.asarray(lookup_mix.MU_NODES) >= 0.875
+    assert np.all(mass[top] >= 50.0)
+    np.testing.assert_allclose(refined[:, top], planted[:, top], atol=0.04)
+    # nodes no pixel reaches (mu_o < 0.375 on this probe) copy the nearest covered node
+    bare = mass == 0
+    assert bare.any()
+    first = int(np.argmax(~bare))
+    np.testing.assert_array_equal(
+        refined[:, bare], np.repeat(refined[:, first : first + 1], bare.sum(), 1)
+    )

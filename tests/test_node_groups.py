@@ -521,3 +521,34 @@ def test_default_layout_has_the_shipped_table_shapes():
     for key, shape in shapes.items():
         want = tuple(shape) if isinstance(shape, (list, tuple)) else shape
         assert imageworks_ibl.LUT_SHAPES[key] == want, key
+
+
+def test_fitted_keys_interpolate_in_mu_as_the_core_reads_them(setup):
+    """The tables' keys (t, s) change from one mu node to the next (lookup_mix.refine_row); the
+    node group reads them, with the weights, by one bilinear tap, which is the core's hat
+    interpolation in mu (lookup_mix.predict). Keys perturbed per node (t by up to 0.2, s by up
+    to 20%): the interpreted group follows the core within the tables' tolerance, and reads
+    otherwise than with the unperturbed keys (the perturbation is seen)."""
+    from addon.core import lookup_mix
+
+    bake, images, layout = setup
+    tables = lookup_mix.load()
+    table = dict(tables["full"])
+    keys = lookup_mix.per_node_keys(table["keys"]).copy()
+    j = np.arange(keys.shape[2])
+    keys[..., 0] += 0.2 * np.sin(1.7 * j)
+    keys[..., 1] *= 1.0 + 0.2 * np.cos(2.3 * j)
+    table["keys"] = keys
+    perturbed = dict(images, **{"lut:mix_full": lookup_mix.table_image(table)})
+    graph = imageworks_ibl.build(layout, lookup="fitted")
+    n, v = random_points(80, seed=23)
+    for name in ("copper", "dielectric"):
+        base, refl, tint, rough = MATERIALS[name]
+        got = run_spec(graph, perturbed, n, v, base, refl, tint, rough)["Color"]
+        want = split_model.radiance(
+            bake, n, v, base, refl, tint, rough, lookup="fitted", mix_tables={"full": table}
+        )
+        rel = np.abs(got - want) / want
+        assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, rel.max())
+        plain = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
+        assert np.abs(plain - got).max() > 10 * CORE_RTOL * np.abs(got).max(), name

@@ -219,15 +219,21 @@ def test_bake_creates_tagged_non_color_float_images_and_prunes(bl, tmp_path):
         assert np.all(np.isfinite(_pixels(im)))
     assert w.imageworks_ibl.status.startswith("OK")
     assert w.imageworks_ibl.checksum == out["source_sha256"]
-    # the default quality (rung 5): its fitted lookups read 0.5-2 x rough, so the plan keeps
-    # those levels too (scene_needs.lookup_widths), and the lights image joins the bake
+    # the default quality (rung 5): its fitted lookups read s_min-s_max x rough, so the plan
+    # keeps those levels too (scene_needs.lookup_widths), and the lights image joins the bake
     w.imageworks_ibl.quality = "LIGHTS"
     lit = bake_world.bake_world(bpy.context.scene, connect=False)
-    # 0.5 x 0.4 .. 2 x 0.4 (Blender's float32 0.4 is just above 0.4, so 0.9 is kept too)
     from addon.core import lookup_mix
+    from addon.core.env import prefilter
 
-    assert lookup_mix.width_range() == (0.5, 2.0)
-    assert lit["layout"]["specular_rough"] == [0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    s_min, s_max = lookup_mix.width_range()
+    nodes = [float(x) for x in prefilter.level_roughness(prefilter.LEVELS)]
+    kept = lit["layout"]["specular_rough"]
+    # Blender's float32 0.4 is just above 0.4: the levels around s x 0.4 are kept, no more
+    lo = max(x for x in nodes if x <= s_min * 0.4 + 1e-9)
+    hi = min((x for x in nodes if x >= min(s_max * 0.4, nodes[-1]) - 1e-9), default=nodes[-1])
+    assert kept[0] <= lo + 1e-6 and kept[-1] >= hi - 1e-6, (kept, s_min, s_max)
+    assert kept == [x for x in nodes if kept[0] - 1e-6 <= x <= kept[-1] + 1e-6]
     assert "env:lights" in lit["images"] and lit["layout"]["lookup"] == "lights"
     assert bpy.ops.imageworks_ibl.bake_world() == {"FINISHED"}
     # background mode has no event loop: invoke() falls back to execute()

@@ -20,6 +20,7 @@ widened is measured by tools/light_sweep.py.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -204,29 +205,47 @@ def lights_config():
 
 
 def fit_tables(
-    scenes, names=lookup_mix.NAMES, rows=None, start=None, k=lookup_mix.K, beam=lookup_mix.BEAM
+    scenes,
+    names=lookup_mix.NAMES,
+    rows=None,
+    start=None,
+    k=lookup_mix.K,
+    beam=lookup_mix.BEAM,
+    refine=True,
+    base_keys=None,
 ):
     """Fit tables `names` (rows: the roughness nodes to fit, None = all; the others come from
-    `start`, default the plain lookup; beam: lookup_mix.fit_row's search width)."""
+    `start`, default the plain lookup; beam: lookup_mix.fit_row's search width). refine: then
+    lookup_mix.refine_row's keys per mu node. base_keys {"<name> <rough>": keys (K, 2)}: skip
+    fit_row's search and refine from these (a shipped table's fit_report, --refine-only)."""
     tables = {}
     report = {}
     for which in names:
         table = lookup_mix.mirror_table(k) if start is None else start[which]
+        table["keys"] = lookup_mix.per_node_keys(table["keys"])
         for i, rough in enumerate(lookup_mix.ROUGH_NODES):
             if rough == 0.0 or (rows is not None and round(rough, 3) not in rows):
                 continue  # a mirror: the plain lookup is exact
             cases = [s.case(which, rough) for s in scenes]
-            keys, w, rss, yy = lookup_mix.fit_row(cases, rough, k, beam)
-            table["keys"][i], table["weights"][i] = keys, w
-            report[f"{which} {rough:.1f}"] = {
-                "keys": keys.tolist(),
-                "relative_rms": float(np.sqrt(rss / yy)),
-            }
-            print(
-                f"  {which} rough {rough:.1f}: keys {keys.tolist()} rel {np.sqrt(rss / yy):.4f}",
-                file=sys.stderr,
-                flush=True,
-            )
+            name = f"{which} {rough:.1f}"
+            if base_keys is None:
+                keys, w, rss, yy = lookup_mix.fit_row(cases, rough, k, beam)
+            else:
+                keys, w, rss, yy = np.asarray(base_keys[name]["keys"], np.float64), None, None, None
+            entry = {"keys": keys.tolist()}
+            if rss is not None:
+                entry["relative_rms"] = float(np.sqrt(rss / yy))
+            elif "relative_rms" in base_keys[name]:
+                entry["relative_rms"] = base_keys[name]["relative_rms"]
+            if refine:
+                table["keys"][i], table["weights"][i], rss, yy = lookup_mix.refine_row(
+                    cases, rough, keys
+                )
+                entry["relative_rms_refined"] = float(np.sqrt(rss / yy))
+            else:
+                table["keys"][i], table["weights"][i] = keys[:, None, :], w
+            report[name] = entry
+            print(f"  {name}: {entry}", file=sys.stderr, flush=True)
         tables[which] = table
     return tables, report
 
@@ -248,6 +267,19 @@ def main():
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
     )
     ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
+    ap.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="one (t, s) per lookup and row, as before lookup_mix.refine_row (experiments)",
+    )
+    ap.add_argument(
+        "--refine-only",
+        action="store_true",
+        help="skip fit_row's search: refine the keys the shipped table's fit_report chose",
+    )
+    ap.add_argument(
+        "--eval-size", type=int, help="probe size of the held-out table (default --size)"
+    )
     ap.add_argument(
         "--beam",
         type=int,
@@ -284,22 +316,35 @@ def main():
     if args.eval_rough:
         EVAL_ROUGH = tuple(float(x) for x in args.eval_rough.split(","))
     t0 = time.time()
+    eval_size = args.eval_size or args.size
     if args.eval_only:
-        evaluate(lookup_mix.load(path=args.out), args.size)
+        evaluate(lookup_mix.load(path=args.out), eval_size)
         return
     train = [Scene(n, args.size) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
         tables, report = fit_tables(
-            train, ("residual",), rows, start=lookup_mix.load(), beam=args.beam
+            train,
+            ("residual",),
+            rows,
+            start=lookup_mix.load(),
+            beam=args.beam,
+            refine=not args.no_refine,
         )
         tables["full"] = lookup_mix.load()["full"]
-        evaluate(tables, args.size)
+        evaluate(tables, eval_size)
         return
-    tables, report = fit_tables(train, k=args.k, beam=args.beam)
+    base = None
+    if args.refine_only:
+        with open(args.out) as f:
+            base = json.load(f)["fit_report"]
+    tables, report = fit_tables(
+        train, k=args.k, beam=args.beam, refine=not args.no_refine, base_keys=base
+    )
     meta = {
-        "command": "nice .venv/bin/python tools/fit_lookup_mix.py",
+        "command": "nice .venv/bin/python tools/fit_lookup_mix.py"
+        + (" --refine-only" if args.refine_only else ""),
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
         "train_hdris": list(TRAIN),
         "test_hdris": list(TEST),
@@ -311,12 +356,14 @@ def main():
         "light_model": light_shading.shipped_model(),
         "k": args.k,
         "beam": args.beam,
+        "refined": not args.no_refine,
+        "refine_steps": [list(q) for q in lookup_mix.REFINE_STEPS],
         "candidates": {"t": list(lookup_mix.CANDIDATE_T), "s": list(lookup_mix.CANDIDATE_S)},
         "fit_report": report,
     }
     lookup_mix.save(tables, args.out, meta)
     print(f"wrote {args.out} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
-    evaluate(tables, args.size)
+    evaluate(tables, eval_size)
 
 
 def evaluate(tables, size):

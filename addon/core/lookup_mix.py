@@ -6,29 +6,32 @@ it far better (../shared/docs/BEYOND_SPLIT_SUM.md: a broad lookup near n plus a 
 R; a third to a sixth lookup, chosen as below, each measured less error again on held-out
 HDRIs: docs/beyond_split_sum.md "How each step got there"):
 
-    L_ss ~= E_F(mu_o) sum_k w_k(mu_o, rough) P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k))
+    L_ss ~= E_F(mu_o) sum_k w_k P(d_k; s_k rough),  d_k = normalize(lerp(n, R, t_k)),
+    with (t_k, s_k, w_k) functions of (mu_o, rough)
 
 with P the baked levels (linear in roughness between levels, as the node group reads them),
 read at clamp(s_k rough, 0, WIDTH_MAX): the bake's levels above rough 1 (alpha > 1, wider than
 the cosine lobe of the rough-1 level; env/prefilter.DEFAULT_ROUGH) are what a rough lobe, zonal
 about n and wider than a cosine, is fitted with.
 Per roughness row rough_i (ROUGH_NODES) the K lookups (t_k, s_k) are chosen from CANDIDATES by
-leave-one-HDRI-out cross-validation (fit_row) and their weights are piecewise linear in mu_o
-(hat functions on MU_NODES), non-negative and summing to 1 at every mu node (so a constant
-environment gives exactly E_F: the white furnace holds), fitted by least squares against the
-exact model (probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F
-carries the material) on the probe under a set of training HDRIs, every pixel weighted so that
-both the relative L2 and the per-pixel relative error count (fit_weights;
-tools/fit_lookup_mix.py). Between rows the two rows' whole mixtures are blended linearly in
-rough (2 K lookups); between mu nodes the weights interpolate linearly: what the node group
-reads, mirrored by predict().
+leave-one-HDRI-out cross-validation (fit_row), then each lookup's (t_k, s_k) is refined at every
+mu node (refine_row: the lobe leans and stretches as mu_o falls, which one key per row cannot
+follow); keys and weights are piecewise linear in mu_o (hat functions on MU_NODES), the weights
+non-negative and summing to 1 at every mu node (so a constant environment gives exactly E_F: the
+white furnace holds), fitted by least squares against the exact model
+(probe_reference.single_scatter with F = 1, so the table is Fresnel-neutral: E_F carries the
+material) on the probe under a set of training HDRIs, every pixel weighted so that both the
+relative L2 and the per-pixel relative error count (fit_weights; tools/fit_lookup_mix.py).
+Between rows the two rows' whole mixtures are blended linearly in rough (2 K lookups); between
+mu nodes the weights interpolate linearly: what the node group reads (one bilinear tap gives t,
+s and w at the pixel's mu_o), mirrored by predict().
 
 Two tables ship (luts/lookup_mix.json): "full" fitted on the whole environment (rung 4) and
 "residual" fitted on the levels of a bake with lights (rung 5): there each lookup's column
 carries the lights its levels leave out, shaded exactly by light_shading.py with their gates
 (light_gates), and the target is the whole environment's exact single scatter. Node image
 "lut:mix_<name>" (table_image): (n_rough, K n_mu) RGBA, row i =
-rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k, s_k, w_k(mu_j), 0).
+rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k(mu_j), s_k(mu_j), w_k(mu_j), 0).
 """
 
 from __future__ import annotations
@@ -78,9 +81,7 @@ def hat(x, nodes):
 
 def mirror_table(k=K):
     """The table of the plain lookup along R (t = 1, s = 1, w = 1): rung 1 as a mixture."""
-    keys = np.zeros((len(ROUGH_NODES), k, 2))
-    keys[:, :, 0] = 1.0
-    keys[:, :, 1] = 1.0
+    keys = np.ones((len(ROUGH_NODES), k, len(MU_NODES), 2))
     w = np.zeros((len(ROUGH_NODES), len(MU_NODES), k))
     w[:, :, 0] = 1.0
     return {"rough": list(ROUGH_NODES), "mu": list(MU_NODES), "keys": keys, "weights": w}
@@ -88,15 +89,24 @@ def mirror_table(k=K):
 
 def table_image(table):
     """(n_rough, K n_mu, 4) float32 node image (Blender orientation: row 0 = rough 0)."""
-    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    keys, w = per_node_keys(table["keys"]), np.asarray(table["weights"])
     n_r, n_mu, n_k = w.shape
     out = np.zeros((n_r, n_k * n_mu, 4), np.float32)
     for k in range(n_k):
         cols = slice(k * n_mu, (k + 1) * n_mu)
-        out[:, cols, 0] = keys[:, k, 0][:, None]
-        out[:, cols, 1] = keys[:, k, 1][:, None]
+        out[:, cols, 0] = keys[:, k, :, 0]
+        out[:, cols, 1] = keys[:, k, :, 1]
         out[:, cols, 2] = w[:, :, k]
     return out
+
+
+def per_node_keys(keys, n_mu=None):
+    """Keys (rows, K, n_mu, 2): (t, s) of lookup k at every mu node (refine_row); a table of
+    one key per lookup and row, (rows, K, 2), holds it at every node."""
+    keys = np.asarray(keys, np.float64)
+    if keys.ndim == 3:
+        keys = np.repeat(keys[:, :, None, :], n_mu or len(MU_NODES), axis=2)
+    return keys
 
 
 def rows_at(table, rough):
@@ -108,11 +118,12 @@ def rows_at(table, rough):
 
 
 def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
-    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik, clamp(s_ik rough)).
-    A row whose roughness is >= free_rough (is_free) samples with free_sample instead (rung 5
-    on a bake with light-free levels); None: every row with `sample`."""
+    """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik(mu), clamp(s_ik(mu)
+    rough)): t, s and w hat-linear in mu (the node group reads them by one bilinear tap). A row
+    whose roughness is >= free_rough (is_free) samples with free_sample instead (rung 5 on a
+    bake with light-free levels); None: every row with `sample`."""
     rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
-    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
+    keys, w = per_node_keys(table["keys"]), np.asarray(table["weights"])
     row_rough = np.asarray(table["rough"], np.float64)
     i0, f = rows_at(table, rough)
     hm = hat(mu, table["mu"])  # (P, M)
@@ -124,10 +135,11 @@ def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
             wk = np.einsum("pm,pm->p", hm, w[row, :, k]) * share
             if not np.any(wk != 0.0):
                 continue
-            x = np.clip(keys[row, k, 1] * rough, 0.0, WIDTH_MAX)
-            val = sample(keys[row, k, 0], x)
+            t = np.einsum("pm,pm->p", hm, keys[row, k, :, 0])
+            x = np.clip(np.einsum("pm,pm->p", hm, keys[row, k, :, 1]) * rough, 0.0, WIDTH_MAX)
+            val = sample(t, x)
             if free is not None and np.any(free):
-                val = np.where(free[:, None], free_sample(keys[row, k, 0], x), val)
+                val = np.where(free[:, None], free_sample(t, x), val)
             out = out + wk[:, None] * val
     return out
 
@@ -177,14 +189,25 @@ def free_lowest_read(table, free_rough):
     >= free_rough reads: row i is read by pixels in (rough_{i-1}, rough_{i+1}), so its
     lookups' widths s count from rough_{i-1} (lookups with weight 0 are not read)."""
     nodes = np.asarray(table["rough"], np.float64)
-    keys, w = np.asarray(table["keys"]), np.asarray(table["weights"])
-    used = w.max(axis=1) > 0  # (rows, K)
+    keys, w = per_node_keys(table["keys"]), np.asarray(table["weights"])
     lowest = 1.0
     for i in np.nonzero(is_free(nodes, free_rough))[0]:
         lo = float(nodes[max(i - 1, 0)])
-        for k in np.nonzero(used[i])[0]:
-            lowest = min(lowest, float(np.clip(keys[i, k, 1] * lo, 0.0, WIDTH_MAX)))
+        s = _read_widths(keys[i], w[i])
+        if s.size:
+            lowest = min(lowest, float(np.clip(s.min() * lo, 0.0, WIDTH_MAX)))
     return lowest
+
+
+def _read_widths(keys, w):
+    """Widths s that one row's lookups can read: keys (K, n_mu, 2), w (n_mu, K); between two mu
+    nodes a lookup reads s interpolated between theirs, so a node counts where the lookup's
+    weight is non-zero at it or at a neighbour (the extremes of s sit at nodes)."""
+    used = w.T > 0  # (K, n_mu)
+    near = used.copy()
+    near[:, 1:] |= used[:, :-1]
+    near[:, :-1] |= used[:, 1:]
+    return keys[:, :, 1][near]
 
 
 def free_pixels_above(table, free_rough):
@@ -334,14 +357,107 @@ def fit_row(cases, rough, k=K, beam=BEAM):
     return keys, w[:, order], float(rss), float(yy)
 
 
+#: refine_row's sweeps: the step of t and the relative step of s in each (halved, then again).
+REFINE_STEPS = ((0.125, 0.15), (0.0625, 0.075), (0.03, 0.04))
+#: Bounds of the refined keys: t on the arc (a little beyond n and R, as CANDIDATE_T), s within
+#: the levels that scene_needs can bake for them.
+T_BOUNDS = (-0.5, 1.5)
+S_BOUNDS = (0.4, 3.0)
+
+
+def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
+    """Per-mu-node keys for one row: from keys (K, 2) (fit_row's choice, the same at every node) or
+    (K, n_mu, 2), coordinate descent on each lookup's (t, s) at each mu node that some pixel
+    constrains (covered_nodes): a move of t by +-dt or of s by a factor 1 +- ds is kept when it
+    lowers the leave-one-case-out residual (fit_row's score, the weights refitted each time),
+    one sweep over every node and lookup per entry of `steps` (max_sweeps > 1: repeated while a
+    move is kept, at most that many times; the shipped tables use 1). A pixel between two nodes
+    reads t, s and w interpolated between them, as the node group's bilinear tap of the table
+    does. The lobe changes shape with mu_o (it leans to n and stretches at grazing), which one
+    (t, s) per row cannot follow (docs/beyond_split_sum.md "Keys per mu node"). Uncovered nodes
+    take the nearest covered node's keys and weights. Returns (keys (K, n_mu, 2), weights (n_mu,
+    K), rss, yy)."""
+    n_mu = len(MU_NODES)
+    keys = np.array(keys, np.float64)
+    if keys.ndim == 2:
+        keys = np.repeat(keys[:, None, :], n_mu, axis=1)
+    n_k = keys.shape[0]
+    cover = covered_nodes(cases)
+    prep = []
+    for c in cases:
+        hm = hat(c.mu, MU_NODES)
+        scale = np.asarray(c.scale, np.float64)
+        scale = scale[:, None] if scale.ndim else scale
+        prep.append((hm, (hm * c.e[:, None])[c.interior], scale, c.y * np.squeeze(scale)))
+
+    def block(ci, kk):
+        c, (hm, he, scale, _) = cases[ci], prep[ci]
+        t = hm @ kk[:, 0]
+        x = np.clip((hm @ kk[:, 1]) * rough, 0.0, WIDTH_MAX)
+        p = c.level_mix(x, lerp_dirs(c.normals, c.refl, t))[c.interior]
+        return (he[:, None, :] * p[:, :, None]).reshape(-1, n_mu) * scale
+
+    blocks = [[block(ci, keys[k]) for k in range(n_k)] for ci in range(len(cases))]
+
+    def systems(bl):
+        out = []
+        for ci, b in enumerate(bl):
+            a, y = np.hstack(b), prep[ci][3]
+            out.append((a.T @ a, a.T @ y, float(y @ y)))
+        return out
+
+    def score(sy):
+        g = sum(q[0] for q in sy)
+        rhs = sum(q[1] for q in sy)
+        if len(sy) == 1:
+            x = _solve_sum_to_one(g, rhs, n_k)
+            return sy[0][2] - 2 * x @ rhs + x @ g @ x
+        total = 0.0
+        for gh, rh, y2 in sy:
+            x = _solve_sum_to_one(g - gh, rhs - rh, n_k)
+            total += y2 - 2 * x @ rh + x @ gh @ x
+        return total
+
+    best = score(systems(blocks))
+    for dt, ds in steps:
+        for _ in range(max_sweeps):
+            moved = 0
+            for j in np.nonzero(cover)[0]:
+                for k in range(n_k):
+                    for move in ((dt, 1.0), (-dt, 1.0), (0.0, 1.0 + ds), (0.0, 1.0 - ds)):
+                        kk = keys[k].copy()
+                        kk[j, 0] = np.clip(kk[j, 0] + move[0], *T_BOUNDS)
+                        kk[j, 1] = np.clip(kk[j, 1] * move[1], *S_BOUNDS)
+                        if np.array_equal(kk, keys[k]):
+                            continue
+                        trial = [
+                            b[:k] + [block(ci, kk)] + b[k + 1 :] for ci, b in enumerate(blocks)
+                        ]
+                        got = score(systems(trial))
+                        if got < best * (1.0 - 1e-6):
+                            best, keys[k], blocks = got, kk, trial
+                            moved += 1
+            if not moved:
+                break
+    idx = np.nonzero(cover)[0]
+    for j in np.nonzero(~cover)[0]:
+        keys[:, j] = keys[:, idx[np.argmin(np.abs(idx - j))]]
+    sy = systems(blocks)
+    g, rhs, yy = sum(q[0] for q in sy), sum(q[1] for q in sy), sum(q[2] for q in sy)
+    x = _solve_sum_to_one(g, rhs, n_k)
+    rss = yy - 2 * x @ rhs + x @ g @ x
+    w = fill_uncovered(x.reshape(n_k, n_mu).T, cover)
+    return keys, w, float(rss), float(yy)
+
+
 def width_range(tables=None):
     """(s_min, s_max) over the lookups with a non-zero weight in the shipped tables."""
     tables = tables or load()
     widths = []
     for t in tables.values():
-        keys, w = np.asarray(t["keys"]), np.asarray(t["weights"])
-        used = w.max(axis=1) > 0  # (rows, K)
-        widths.extend(keys[:, :, 1][used].tolist())
+        keys, w = per_node_keys(t["keys"]), np.asarray(t["weights"])
+        for i in range(keys.shape[0]):
+            widths.extend(_read_widths(keys[i], w[i]).tolist())
     return (float(min(widths)), float(max(widths)))
 
 
@@ -397,7 +513,7 @@ def load(lut_dir=None, path=None):
         out[name] = {
             "rough": t["rough"],
             "mu": t["mu"],
-            "keys": np.asarray(t["keys"], np.float64),
+            "keys": per_node_keys(t["keys"]),
             # the file rounds to 6 decimals; the weights of every mu node sum to 1 again
             "weights": w / w.sum(axis=-1, keepdims=True),
         }
