@@ -276,11 +276,12 @@ TERMS = ("single", "multiple", "diffuse")
 #: "reflection" = rung 1, the mirror direction R of the talk / Karis 2013; "dominant" = rung 2,
 #: Frostbite's dominant direction normalize(lerp(n, R, s (sqrt s + alpha))), s = 1 - alpha
 #: (Lagarde & de Rousiers 2014 listing 22; Eevee, Filament), faded in with roughness; "fitted" =
-#: rung 4, two lookups on the n..R arc with widths and weights per (mu_o, rough row) fitted offline
-#: against the exact lobe (addon/core/lookup_mix.py, table "lut:mix_full"); "lights" = rung 5,
-#: the bake's extracted lights shaded with the exact BRDF (.IW Light) plus the residual's levels
-#: read by its own fitted pair ("lut:mix_residual"; the layout must come from a bake with
-#: lights). Measured error and cost of each: docs/beyond_split_sum.md, docs/accuracy.md.
+#: rung 4, six lookups on the n..R arc with directions, widths and weights per (mu_o, rough
+#: row) fitted offline against the exact lobe (addon/core/lookup_mix.py, table "lut:mix_full");
+#: "lights" = rung 5, the bake's extracted lights shaded with the exact BRDF (.IW Light) plus
+#: the residual's levels read by its own fitted lookups ("lut:mix_residual"; the layout must
+#: come from a bake with lights). Measured error and cost of each: docs/beyond_split_sum.md,
+#: docs/accuracy.md.
 LOOKUPS = ("dominant", "reflection", "fitted", "lights")
 #: The default rung (probe, world bakes, build(lookup=None)): chosen on the speed/error front,
 #: docs/accuracy.md. A layout without lights (a bake made without extraction) has nothing for
