@@ -120,3 +120,24 @@ def test_refining_the_keys_per_mu_node_follows_keys_that_change_with_mu():
     np.testing.assert_array_equal(
         refined[:, bare], np.repeat(refined[:, first : first + 1], bare.sum(), 1)
     )
+
+
+def test_tables_of_one_key_per_row_read_as_keys_at_every_node():
+    """A table written before the keys per mu node ((rows, K, 2) keys) reads as the same key at
+    every node; the node image holds each node's (t, s, w) in its own texel."""
+    n_mu = len(lookup_mix.MU_NODES)
+    rng = np.random.default_rng(4)
+    old = rng.uniform(0.0, 2.0, (3, 2, 2))
+    keys = lookup_mix.per_node_keys(old)
+    assert keys.shape == (3, 2, n_mu, 2)
+    np.testing.assert_array_equal(keys, np.repeat(old[:, :, None, :], n_mu, axis=2))
+    np.testing.assert_array_equal(lookup_mix.per_node_keys(keys), keys)  # already per node
+    keys = keys + rng.uniform(0.0, 0.1, keys.shape)
+    w = rng.uniform(0.0, 1.0, (3, n_mu, 2))
+    image = lookup_mix.table_image({"keys": keys, "weights": w})
+    assert image.shape == (3, 2 * n_mu, 4)
+    for k in range(2):
+        cols = slice(k * n_mu, (k + 1) * n_mu)
+        np.testing.assert_allclose(image[:, cols, 0], keys[:, k, :, 0], rtol=1e-7)
+        np.testing.assert_allclose(image[:, cols, 1], keys[:, k, :, 1], rtol=1e-7)
+        np.testing.assert_allclose(image[:, cols, 2], w[:, :, k], rtol=1e-7)
