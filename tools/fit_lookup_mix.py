@@ -53,10 +53,31 @@ def _path(name):
     return next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
 
 
-class Scene:
-    """One HDRI: the working image, both bakes (whole / lights taken out) and the probe."""
+#: Training pixels below the probe's reach (rim_pixels): the sphere's pixels of mu_o in
+#: [RIM_MU_MIN, RIM_MU) on a RIM_SIZE px probe, every RIM_STEP-th, added to each training scene.
+RIM_SIZE = 96
+RIM_MU = 0.5
+RIM_MU_MIN = 0.15
+RIM_STEP = 14
 
-    def __init__(self, name, size=SIZE, config=None):
+
+def rim_pixels():
+    """Normals (P, 3) of grazing sphere pixels, which the 24 px probe never reaches (its
+    outer ring left out, it sees mu_o >= 0.5) and a render of a few hundred pixels does: a
+    quarter of a sphere's screen area has mu_o < 0.5. Every RIM_STEP-th pixel of mu_o in
+    [RIM_MU_MIN, RIM_MU) of the RIM_SIZE px probe, about as many per unit of screen area as
+    the 24 px probe has (so the figures of the fit weigh the rim as a render does)."""
+    normals, _, _, interior = pr.probe_pixels(RIM_SIZE)
+    _, _, mu = pr.local_frames(normals)
+    keep = interior & (mu < RIM_MU) & (mu >= RIM_MU_MIN)
+    return normals[keep][::RIM_STEP]
+
+
+class Scene:
+    """One HDRI: the working image, both bakes (whole / lights taken out) and the probe (with
+    rim: and rim_pixels(), training only)."""
+
+    def __init__(self, name, size=SIZE, config=None, rim=False):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.env, _ = hdri.prepare(_path(name))
@@ -65,6 +86,10 @@ class Scene:
         self.lights = light_shading.as_array(self.lit.lights)
         self.name = name
         self.normals, _, _, self.interior = pr.probe_pixels(size)
+        if rim:
+            extra = rim_pixels()
+            self.normals = np.vstack([self.normals, extra])
+            self.interior = np.concatenate([self.interior, np.ones(len(extra), bool)])
         _, _, self.mu = pr.local_frames(self.normals)
         self.refl = 2.0 * self.mu[:, None] * self.normals - pr.VIEW[None, :]
         self.view = np.broadcast_to(pr.VIEW, self.normals.shape)
@@ -281,6 +306,11 @@ def main():
         "--eval-size", type=int, help="probe size of the held-out table (default --size)"
     )
     ap.add_argument(
+        "--rim",
+        action="store_true",
+        help="train also on grazing pixels the probe does not reach (rim_pixels)",
+    )
+    ap.add_argument(
         "--beam",
         type=int,
         default=lookup_mix.BEAM,
@@ -320,7 +350,7 @@ def main():
     if args.eval_only:
         evaluate(lookup_mix.load(path=args.out), eval_size)
         return
-    train = [Scene(n, args.size) for n in TRAIN]
+    train = [Scene(n, args.size, rim=args.rim) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
@@ -349,6 +379,9 @@ def main():
         "train_hdris": list(TRAIN),
         "test_hdris": list(TEST),
         "probe_size": args.size,
+        "rim": {"size": RIM_SIZE, "mu": [RIM_MU_MIN, RIM_MU], "step": RIM_STEP}
+        if args.rim
+        else None,
         "lights": {
             key: getattr(lights_config(), f"lights_{key}")
             for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
