@@ -141,3 +141,18 @@ def test_tables_of_one_key_per_row_read_as_keys_at_every_node():
         np.testing.assert_allclose(image[:, cols, 0], keys[:, k, :, 0], rtol=1e-7)
         np.testing.assert_allclose(image[:, cols, 1], keys[:, k, :, 1], rtol=1e-7)
         np.testing.assert_allclose(image[:, cols, 2], w[:, :, k], rtol=1e-7)
+
+
+def test_a_row_of_the_plain_lookup_alone_is_left_unrefined():
+    """is_plain_row: the mirror table's rows (the plain lookup along R with weight 1) are plain;
+    a row that puts 1% on another lookup at one node is not (tools/fit_lookup_mix.py refines
+    only rows that are not plain: docs/beyond_split_sum.md, the small sun)."""
+    table = lookup_mix.mirror_table()
+    keys, w = table["keys"][3][:, 0, :], table["weights"][3]
+    assert lookup_mix.is_plain_row(keys, w)
+    mixed = w.copy()
+    mixed[4, 0], mixed[4, 1] = 0.99, 0.01
+    keys = keys.copy()
+    keys[1] = (0.5, 2.0)
+    assert not lookup_mix.is_plain_row(keys, mixed)
+    assert lookup_mix.is_plain_row(keys, w)  # no weight on the other lookup

@@ -262,7 +262,15 @@ def fit_tables(
                 entry["relative_rms"] = float(np.sqrt(rss / yy))
             elif "relative_rms" in base_keys[name]:
                 entry["relative_rms"] = base_keys[name]["relative_rms"]
-            if refine:
+            if w is None:  # --refine-only: the search's weights for its keys
+                _, w, rss, yy = lookup_mix.refine_row(cases, rough, keys, steps=())
+            if refine and lookup_mix.is_plain_row(keys, w):
+                # The search found nothing better than the plain lookup (rung 5's row 0.1): the
+                # refinement's gain there came from reading sharper levels, which still hold
+                # the compact lights the row's roughness takes out (lookup_mix.is_plain_row).
+                table["keys"][i], table["weights"][i] = keys[:, None, :], w
+                entry["refined"] = "no: the plain lookup"
+            elif refine:
                 table["keys"][i], table["weights"][i], rss, yy = lookup_mix.refine_row(
                     cases, rough, keys
                 )

@@ -450,6 +450,25 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
     return keys, w, float(rss), float(yy)
 
 
+def is_plain_row(keys, w):
+    """True when a row's weights (n_mu, K) sit (PLAIN_SHARE) on the plain lookup along R (t = 1,
+    s = 1) at every mu node: fit_row found nothing better there, and refine_row leaves such a row
+    alone. Measured (docs/beyond_split_sum.md "Keys per mu node"): refined anyway, rung 5's row
+    0.1 moved its plain lookup to s 0.82 at mu_o 0.5, so 37% of the level weight read rough 0.05,
+    which still holds a compact sun that rough 0.1 shades as a light; the small sun of
+    tools/sun_case.py then read 12.6% relL2 at rough 0.1 against 1.7% (the training HDRIs have
+    no such sun, so the fit did not see it)."""
+    keys = np.asarray(keys, np.float64).reshape(-1, 2)
+    plain = np.all(np.isclose(keys, 1.0), axis=1)  # (K,)
+    w = np.asarray(w, np.float64)
+    return bool(plain.any() and np.all(w[:, plain].sum(axis=1) >= PLAIN_SHARE))
+
+
+#: is_plain_row: the plain lookup's least share at every node (the search's weights for row 0.1
+#: of rung 5 give it 0.99993 and more; the file keeps 6 decimals).
+PLAIN_SHARE = 0.999
+
+
 def width_range(tables=None):
     """(s_min, s_max) over the lookups with a non-zero weight in the shipped tables."""
     tables = tables or load()
