@@ -50,6 +50,9 @@ EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
 
 
 def _path(name):
+    """A bundled HDRI by name, or an .exr file by path (--eval-hdris build/sun_case.exr)."""
+    if name.endswith(".exr") and os.path.exists(name):
+        return name
     return next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
 
 
@@ -334,7 +337,8 @@ def main():
     )
     ap.add_argument(
         "--eval-hdris",
-        help="HDRIs of the evaluation table (default TEST; a TRAIN one is in sample for the fit)",
+        help="HDRIs of the evaluation table (default TEST; a TRAIN one is in sample for the fit; "
+        "or .exr paths, e.g. build/sun_case.exr written by tools/sun_case.py)",
     )
     args = ap.parse_args()
     global LIGHTS_OVERRIDES, EVAL_ROUGH, TEST, EXACT_LIGHTS
