@@ -12,6 +12,8 @@ from addon.core import probe_reference as pr
 PLANTED = ((0.0, 2.0), (0.75, 0.5), (1.25, 1.0))
 WEIGHTS = (0.2, 0.5, 0.3)
 ROUGH = 0.3
+#: The synthetic environments' bright directions (one case each).
+LOBES = ((0.3, -0.8, 0.5), (-0.6, -0.5, 0.2), (0.1, -0.2, 0.9))
 
 
 def _levels(lobe):
@@ -59,9 +61,7 @@ def test_a_planted_mixture_is_found_again():
     exactly those keys, with their weights at the nodes the probe covers, and leaves no
     residual. The greedy search (beam 1: the best pair, extended one lookup at a time) misses
     the third lookup here and leaves a residual."""
-    cases = [
-        _case(np.array(d, float)) for d in ((0.3, -0.8, 0.5), (-0.6, -0.5, 0.2), (0.1, -0.2, 0.9))
-    ]
+    cases = [_case(np.array(d, float)) for d in LOBES]
     keys, weights, rss, yy = lookup_mix.fit_row(cases, ROUGH, k=3)
     assert sorted(map(tuple, keys.tolist())) == sorted(PLANTED)
     assert rss < 1e-10 * yy
@@ -81,9 +81,6 @@ def test_a_planted_mixture_is_found_again():
     greedy_keys, _, greedy_rss, _ = lookup_mix.fit_row(cases, ROUGH, k=3, beam=1)
     assert sorted(map(tuple, greedy_keys.tolist())) != sorted(PLANTED)
     assert greedy_rss > 1e-6 * yy
-
-
-LOBES = ((0.3, -0.8, 0.5), (-0.6, -0.5, 0.2), (0.1, -0.2, 0.9))
 
 
 def test_refining_the_keys_per_mu_node_follows_keys_that_change_with_mu():
@@ -156,3 +153,24 @@ def test_a_row_of_the_plain_lookup_alone_is_left_unrefined():
     keys[1] = (0.5, 2.0)
     assert not lookup_mix.is_plain_row(keys, mixed)
     assert lookup_mix.is_plain_row(keys, w)  # no weight on the other lookup
+
+
+def test_refine_row_leaves_a_row_of_the_plain_lookup_alone():
+    """Started from keys whose fitted weights sit on the plain lookup alone (the planted
+    environments seen through one plain and two other lookups, plain the best), refine_row
+    returns the keys unchanged, where the same cases' other keys do move."""
+    cases = [_case(np.array(d, float), _plain_planted()) for d in LOBES]
+    start = np.array(((1.0, 1.0), (0.0, 2.0), (0.75, 0.5)))
+    keys, w, _, _ = lookup_mix.refine_row(cases, ROUGH, start)
+    assert lookup_mix.is_plain_row(start, w)
+    np.testing.assert_array_equal(keys, np.repeat(start[:, None], len(lookup_mix.MU_NODES), 1))
+    moved, _, _, _ = lookup_mix.refine_row(cases, ROUGH, np.array(PLANTED, float))
+    assert not np.array_equal(
+        moved, np.repeat(np.array(PLANTED)[:, None], len(lookup_mix.MU_NODES), 1)
+    )
+
+
+def _plain_planted():
+    """Three planted lookups that are all the plain one (t = s = 1): the mixture is the plain
+    lookup with weight 1."""
+    return np.ones((3, len(lookup_mix.MU_NODES), 2))

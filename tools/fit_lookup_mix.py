@@ -250,7 +250,6 @@ def fit_tables(
     report = {}
     for which in names:
         table = lookup_mix.mirror_table(k) if start is None else start[which]
-        table["keys"] = lookup_mix.per_node_keys(table["keys"])
         for i, rough in enumerate(lookup_mix.ROUGH_NODES):
             if rough == 0.0 or (rows is not None and round(rough, 3) not in rows):
                 continue  # a mirror: the plain lookup is exact
@@ -265,20 +264,18 @@ def fit_tables(
                 entry["relative_rms"] = float(np.sqrt(rss / yy))
             elif "relative_rms" in base_keys[name]:
                 entry["relative_rms"] = base_keys[name]["relative_rms"]
-            if w is None:  # --refine-only: the search's weights for its keys
-                _, w, rss, yy = lookup_mix.refine_row(cases, rough, keys, steps=())
-            if refine and lookup_mix.is_plain_row(keys, w):
-                # The search found nothing better than the plain lookup (rung 5's row 0.1): the
-                # refinement's gain there came from reading sharper levels, which still hold
-                # the compact lights the row's roughness takes out (lookup_mix.is_plain_row).
-                table["keys"][i], table["weights"][i] = keys[:, None, :], w
-                entry["refined"] = "no: the plain lookup"
-            elif refine:
+            if refine:
+                # refine_row leaves a row of the plain lookup alone (lookup_mix.is_plain_row)
                 table["keys"][i], table["weights"][i], rss, yy = lookup_mix.refine_row(
                     cases, rough, keys
                 )
-                entry["relative_rms_refined"] = float(np.sqrt(rss / yy))
+                if lookup_mix.is_plain_row(keys, table["weights"][i]):
+                    entry["refined"] = "no: the plain lookup"
+                else:
+                    entry["relative_rms_refined"] = float(np.sqrt(rss / yy))
             else:
+                if w is None:  # --refine-only --no-refine: the search's weights for its keys
+                    _, w, _, _ = lookup_mix.refine_row(cases, rough, keys, steps=())
                 table["keys"][i], table["weights"][i] = keys[:, None, :], w
             report[name] = entry
             print(f"  {name}: {entry}", file=sys.stderr, flush=True)

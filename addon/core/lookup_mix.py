@@ -288,6 +288,24 @@ def _solve_sum_to_one(g, rhs, n_keys):
     return w.ravel()
 
 
+def _residual(x, g, rhs, yy):
+    """||A x - y||^2 from the normal equations: g = A^T A, rhs = A^T y, yy = y.y."""
+    return yy - 2 * x @ rhs + x @ g @ x
+
+
+def _held_out_residual(parts, n_keys):
+    """Leave-one-case-out residual of the sum-to-one weights (_solve_sum_to_one): each case's
+    normal equations (g, rhs, yy) in `parts` predicted by the weights the others fit, summed;
+    with one case, its own fit's residual (fit_row's and refine_row's score)."""
+    g = sum(q[0] for q in parts)
+    rhs = sum(q[1] for q in parts)
+    if len(parts) == 1:
+        return _residual(_solve_sum_to_one(g, rhs, n_keys), g, rhs, parts[0][2])
+    return sum(
+        _residual(_solve_sum_to_one(g - gh, rhs - rh, n_keys), gh, rh, y2) for gh, rh, y2 in parts
+    )
+
+
 def fit_row(cases, rough, k=K, beam=BEAM):
     """k lookups for one roughness row, chosen among every pair of candidates() (k > 2: the
     best pairs extended one lookup at a time, below) by leave-one-case-out cross-validation:
@@ -318,19 +336,10 @@ def fit_row(cases, rough, k=K, beam=BEAM):
     rhs_all = sum(sy[1] for sy in systems)
     yy = sum(sy[2] for sy in systems)
 
-    def residual(x, g, rhs, y2):
-        return y2 - 2 * x @ rhs + x @ g @ x
-
     def score(subset):
         cols = np.concatenate([np.arange(i * n_mu, (i + 1) * n_mu) for i in subset])
         sub = [(g[np.ix_(cols, cols)], rhs[cols], y2) for g, rhs, y2 in systems]
-        g, rhs = g_all[np.ix_(cols, cols)], rhs_all[cols]
-        n = len(subset)
-        if len(cases) == 1:
-            return residual(_solve_sum_to_one(g, rhs, n), g, rhs, yy)
-        return sum(
-            residual(_solve_sum_to_one(g - gh, rhs - rh, n), gh, rh, y2h) for gh, rh, y2h in sub
-        )
+        return _held_out_residual(sub, len(subset))
 
     # Every pair; a third (fourth ...) lookup extends the BEAM best smaller subsets (a beam
     # search: extending the best pair alone can miss a better subset, docs/beyond_split_sum.md).
@@ -347,7 +356,7 @@ def fit_row(cases, rough, k=K, beam=BEAM):
     cols = np.concatenate([np.arange(i * n_mu, (i + 1) * n_mu) for i in subset])
     g, rhs = g_all[np.ix_(cols, cols)], rhs_all[cols]
     x = _solve_sum_to_one(g, rhs, k)
-    rss = residual(x, g, rhs, yy)
+    rss = _residual(x, g, rhs, yy)
     chosen = [cands[i] for i in subset]
     w = fill_uncovered(x.reshape(k, n_mu).T, covered_nodes(cases))
     # Order (t, s) lexicographically, so neighbouring rows that chose the same keys pair them
@@ -375,50 +384,36 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
     reads t, s and w interpolated between them, as the node group's bilinear tap of the table
     does. The lobe changes shape with mu_o (it leans to n and stretches at grazing), which one
     (t, s) per row cannot follow (docs/beyond_split_sum.md "Keys per mu node"). Uncovered nodes
-    take the nearest covered node's keys and weights. Returns (keys (K, n_mu, 2), weights (n_mu,
-    K), rss, yy)."""
+    take the nearest covered node's keys and weights. A row whose starting weights sit on the
+    plain lookup alone (is_plain_row) is returned as it is. Returns (keys (K, n_mu, 2), weights
+    (n_mu, K), rss, yy)."""
     n_mu = len(MU_NODES)
-    keys = np.array(keys, np.float64)
-    if keys.ndim == 2:
-        keys = np.repeat(keys[:, None, :], n_mu, axis=1)
+    keys = per_node_keys(np.array(keys, np.float64)[None])[0]  # a copy: the search moves it
     n_k = keys.shape[0]
     cover = covered_nodes(cases)
-    prep = []
-    for c in cases:
-        hm = hat(c.mu, MU_NODES)
-        scale = np.asarray(c.scale, np.float64)
-        scale = scale[:, None] if scale.ndim else scale
-        prep.append((hm, (hm * c.e[:, None])[c.interior], scale, c.y * np.squeeze(scale)))
+    hats = [hat(c.mu, MU_NODES) for c in cases]
 
     def block(ci, kk):
-        c, (hm, he, scale, _) = cases[ci], prep[ci]
-        t = hm @ kk[:, 0]
+        c, hm = cases[ci], hats[ci]
         x = np.clip((hm @ kk[:, 1]) * rough, 0.0, WIDTH_MAX)
-        p = c.level_mix(x, lerp_dirs(c.normals, c.refl, t))[c.interior]
-        return (he[:, None, :] * p[:, :, None]).reshape(-1, n_mu) * scale
+        p = c.level_mix(x, lerp_dirs(c.normals, c.refl, hm @ kk[:, 0]))[c.interior]
+        he = (hm * c.e[:, None])[c.interior]
+        return (he[:, None, :] * p[:, :, None]).reshape(-1, n_mu)
 
     blocks = [[block(ci, keys[k]) for k in range(n_k)] for ci in range(len(cases))]
 
     def systems(bl):
-        out = []
-        for ci, b in enumerate(bl):
-            a, y = np.hstack(b), prep[ci][3]
-            out.append((a.T @ a, a.T @ y, float(y @ y)))
-        return out
+        return [_system([c], lambda _, b=b: np.hstack(b)) for c, b in zip(cases, bl, strict=True)]
 
-    def score(sy):
-        g = sum(q[0] for q in sy)
-        rhs = sum(q[1] for q in sy)
-        if len(sy) == 1:
-            x = _solve_sum_to_one(g, rhs, n_k)
-            return sy[0][2] - 2 * x @ rhs + x @ g @ x
-        total = 0.0
-        for gh, rh, y2 in sy:
-            x = _solve_sum_to_one(g - gh, rhs - rh, n_k)
-            total += y2 - 2 * x @ rh + x @ gh @ x
-        return total
+    def fit_all(sy):
+        g, rhs, yy = (sum(q[i] for q in sy) for i in range(3))
+        x = _solve_sum_to_one(g, rhs, n_k)
+        return x, _residual(x, g, rhs, yy), yy
 
-    best = score(systems(blocks))
+    sy = systems(blocks)
+    if is_plain_row(keys, fill_uncovered(fit_all(sy)[0].reshape(n_k, n_mu).T, cover)):
+        steps = ()
+    best = _held_out_residual(sy, n_k)
     for dt, ds in steps:
         for _ in range(max_sweeps):
             moved = 0
@@ -433,7 +428,7 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
                         trial = [
                             b[:k] + [block(ci, kk)] + b[k + 1 :] for ci, b in enumerate(blocks)
                         ]
-                        got = score(systems(trial))
+                        got = _held_out_residual(systems(trial), n_k)
                         if got < best * (1.0 - 1e-6):
                             best, keys[k], blocks = got, kk, trial
                             moved += 1
@@ -442,24 +437,21 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
     idx = np.nonzero(cover)[0]
     for j in np.nonzero(~cover)[0]:
         keys[:, j] = keys[:, idx[np.argmin(np.abs(idx - j))]]
-    sy = systems(blocks)
-    g, rhs, yy = sum(q[0] for q in sy), sum(q[1] for q in sy), sum(q[2] for q in sy)
-    x = _solve_sum_to_one(g, rhs, n_k)
-    rss = yy - 2 * x @ rhs + x @ g @ x
+    x, rss, yy = fit_all(systems(blocks))
     w = fill_uncovered(x.reshape(n_k, n_mu).T, cover)
     return keys, w, float(rss), float(yy)
 
 
 def is_plain_row(keys, w):
     """True when a row's weights (n_mu, K) sit (PLAIN_SHARE) on the plain lookup along R (t = 1,
-    s = 1) at every mu node: fit_row found nothing better there, and refine_row leaves such a row
-    alone. Measured (docs/beyond_split_sum.md "Keys per mu node"): refined anyway, rung 5's row
-    0.1 moved its plain lookup to s 0.82 at mu_o 0.5, so 37% of the level weight read rough 0.05,
-    which still holds a compact sun that rough 0.1 shades as a light; the small sun of
-    tools/sun_case.py then read 12.6% relL2 at rough 0.1 against 1.7% (the training HDRIs have
-    no such sun, so the fit did not see it)."""
-    keys = np.asarray(keys, np.float64).reshape(-1, 2)
-    plain = np.all(np.isclose(keys, 1.0), axis=1)  # (K,)
+    s = 1 at every node of keys (K, 2) or (K, n_mu, 2)) at every mu node: fit_row found nothing
+    better there, and refine_row leaves such a row alone. Measured (docs/beyond_split_sum.md
+    "Keys per mu node"): refined anyway, rung 5's row 0.1 moved its plain lookup to s 0.82 at
+    mu_o 0.5, so 37% of the level weight read rough 0.05, which still holds a compact sun that
+    rough 0.1 shades as a light; the small sun of tools/sun_case.py then read 12.6% relL2 at
+    rough 0.1 against 1.7% (the training HDRIs have no such sun, so the fit did not see it)."""
+    keys = np.asarray(keys, np.float64)
+    plain = np.all(np.isclose(keys.reshape(len(keys), -1), 1.0), axis=1)  # (K,): t = s = 1
     w = np.asarray(w, np.float64)
     return bool(plain.any() and np.all(w[:, plain].sum(axis=1) >= PLAIN_SHARE))
 
