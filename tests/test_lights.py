@@ -165,3 +165,90 @@ def test_manifest_entry_is_plain_json():
     back = json.loads(text)
     assert back["k"] == 10.0 and len(back["lights"]) == 1
     assert set(back["lights"][0]) >= {"direction", "solid_angle_sr", "power_rgb"}
+
+
+def _softboxes(centres, background=0.002, radiance=50.0, core_deg=3.0, edge_deg=1.0):
+    """Dark studio: discs of `radiance` inside `core_deg`, falling linearly to the background
+    over `edge_deg` beyond it (a softbox's soft rim)."""
+    core, edge = math.radians(core_deg), math.radians(edge_deg)
+    d = equirect.directions(H, W)
+    img = np.full((H, W), background)
+    for c in centres:
+        angle = np.arccos(np.clip(d @ _unit(c), -1, 1))
+        ramp = np.clip((core + edge - angle) / edge, 0, 1)
+        img = np.maximum(img, background + (radiance - background) * ramp)
+    return img[..., None] * np.array([1.0, 0.9, 0.8])
+
+
+def test_growing_a_softbox_leaves_no_plateau_in_the_residual():
+    img = _softboxes([[0.3, -1, 0.4]])
+    plain = lights.extract_lights(img)
+    grown = lights.extract_lights(img, grow_k=(1.0,))
+    y_plain, y_grown = plain.residual @ lights.LUMA, grown.residual @ lights.LUMA
+    # Cut at T the softbox leaves a plateau of luminance T = 10 x mean, hundreds of times the
+    # background; grown down to the mean, the residual holds at most the mean there.
+    assert y_plain.max() == pytest.approx(plain.threshold, rel=1e-6)
+    assert y_plain.max() > 100 * 0.002
+    assert y_grown.max() <= grown.mean_luminance * (1 + 1e-6)
+    # The same light, a little wider and stronger; the energy is still conserved.
+    (a,), (b,) = plain.lights, grown.lights
+    assert b.direction @ a.direction > 0.99999
+    assert a.spread < b.spread <= lights.GROW_SPREAD * a.spread
+    assert b.luminance_power > a.luminance_power
+    om = equirect.solid_angles(H, W)
+    res_energy = float(np.sum(om * (grown.residual.astype(np.float64) @ lights.LUMA)))
+    assert res_energy + grown.lights_energy == pytest.approx(grown.total_energy, rel=1e-6)
+    np.testing.assert_allclose(grown.residual + grown.excess[0], img, rtol=1e-5, atol=1e-6)
+
+
+def test_a_sun_is_not_grown_into_the_sky_around_it():
+    # High in the smooth sky, which is above the mean luminance at z > 0.75: grown to the mean,
+    # the sun would take that cap of sky with it (spread tens of degrees); the limit refuses it.
+    img = _sky_with_suns([([0.2, -0.3, 0.93], math.radians(1.0), [3000, 2800, 2500])])
+    plain = lights.extract_lights(img)
+    sky_z = equirect.directions(H, W)[..., 2]
+    assert np.all((img @ lights.LUMA)[sky_z > 0.8] > plain.mean_luminance)
+    grown = lights.extract_lights(img, grow_k=(1.0,))
+    assert grown.lights[0].spread == plain.lights[0].spread
+    np.testing.assert_array_equal(grown.residual, plain.residual)
+
+
+def test_two_lights_in_one_low_region_are_not_grown():
+    # Two softboxes joined by a dim band of 3 x the mean luminance: grown to the mean, either
+    # would take the other with it; grown to 5 x the mean, each is grown alone.
+    centres = np.array([[1, 0, 0.2], [1, 0.25, 0.2]])
+    img = _softboxes(centres)
+    d = equirect.directions(H, W)
+    elev, azim = np.arcsin(d[..., 2]), np.arctan2(d[..., 1], d[..., 0])
+    band = (np.abs(elev - np.arcsin(0.2 / np.linalg.norm(centres[0]))) < math.radians(1.0)) & (
+        (azim > 0) & (azim < math.atan2(0.25, 1))
+    )
+    mean = lights.extract_lights(img).mean_luminance
+    img = np.where(band[..., None], np.maximum(img, 3 * mean / 0.9 * np.array([1, 0.9, 0.8])), img)
+    plain = lights.extract_lights(img)
+    assert len(plain.lights) == 2 and 2 * plain.mean_luminance < 3 * mean < 4 * plain.mean_luminance
+    grown = lights.extract_lights(img, grow_k=(1.0,))
+    np.testing.assert_array_equal(grown.residual, plain.residual)
+    apart = lights.extract_lights(img, grow_k=(1.0, 5.0))
+    for a, b in zip(plain.lights, apart.lights, strict=True):
+        assert b.luminance_power > a.luminance_power
+
+
+def test_growing_factors_must_lie_below_k():
+    with pytest.raises(ValueError, match="grow_k"):
+        lights.extract_lights(np.ones((16, 32, 3)), grow_k=(10.0,))
+    with pytest.raises(ValueError, match="grow_k"):
+        lights.extract_lights(np.ones((16, 32, 3)), grow_k=(0.0,))
+
+
+def test_the_bake_grows_only_when_its_config_asks():
+    from addon.core.env import bake
+
+    img = _softboxes([[0.3, -1, 0.4]])
+    assert "lights_grow_k" not in bake.EnvConfig().to_json()  # off: earlier hashes stay valid
+    cfg = bake.EnvConfig(lights_max=4, lights_grow_k=(1.0,))
+    assert cfg.to_json()["lights_grow_k"] == [1.0]
+    off = bake.extract_lights(img, bake.EnvConfig(lights_max=4))
+    on = bake.extract_lights(img, cfg)
+    assert on.lights[0].luminance_power > off.lights[0].luminance_power
+    np.testing.assert_array_equal(on.residual, lights.extract_lights(img, grow_k=(1.0,)).residual)

@@ -37,7 +37,6 @@ from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
-from addon.core.env import lights as env_lights  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 
 TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
@@ -46,6 +45,7 @@ SIZE = 24
 LIGHTS_MAX = env_bake.DEFAULT_LIGHTS
 LIGHTS_K = 10.0
 F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
+SHIPPED = os.path.join(ROOT, "luts", lookup_mix.FILE)
 EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
 
 
@@ -80,10 +80,12 @@ class Scene:
     """One HDRI: the working image, both bakes (whole / lights taken out) and the probe (with
     rim: and rim_pixels(), training only)."""
 
-    def __init__(self, name, size=SIZE, config=None, rim=False):
+    def __init__(self, name, size=SIZE, config=None, rim=False, turn_deg=0.0):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.env, _ = hdri.prepare(_path(name))
+            if turn_deg:  # the HDRI turned about +Z by whole texel columns
+                self.env = np.roll(self.env, round(turn_deg / 360 * self.env.shape[1]), axis=1)
             self.full = env_bake.bake_environment(self.env)
             self.lit = env_bake.bake_environment(self.env, config or lights_config())
         self.lights = light_shading.as_array(self.lit.lights)
@@ -113,10 +115,7 @@ class Scene:
         return self._each[rough]
 
     def _exact_lights(self, rough):
-        cfg = lights_config()
-        ext = env_lights.extract_lights(
-            self.env, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_wide_deg)
-        )
+        ext = env_bake.extract_lights(self.env, lights_config())
         got = np.array([li.direction for li in ext.lights]).reshape(-1, 3)
         if not np.allclose(got, self.lights[: len(ext.lights), :3]):
             raise RuntimeError("the extraction's lights are not the bake's")
@@ -181,6 +180,34 @@ class Scene:
             "lights+plain": self.metrics(res_plain, rough),
             "lights+fit2": self.metrics(res_fit, rough),
         }
+
+
+class TurnedScenes:
+    """One training HDRI under several turns about +Z (Scene's turn_deg) as one fit case: the
+    lamps land on other pixels of the probe, so a lookup that shows a lamp where the exact lobe
+    does not (a ghost between the probe's pixels) is seen by the fit. One case, so the
+    leave-one-HDRI-out score holds out every turn of an HDRI together."""
+
+    def __init__(self, name, size=SIZE, turns=(0.0,), rim=False):
+        self.scenes = [Scene(name, size, rim=rim, turn_deg=t) for t in turns]
+        self.name = name
+
+    def case(self, which, rough):
+        parts = [s.case(which, rough) for s in self.scenes]
+        if len(parts) == 1:
+            return parts[0]
+        cut = np.cumsum([len(p.mu) for p in parts])[:-1]
+
+        def level_mix(x, d):
+            pieces = zip(np.split(x, cut), np.split(d, cut), parts, strict=True)
+            return np.vstack([p.level_mix(xi, di) for xi, di, p in pieces])
+
+        y = np.concatenate([p.y for p in parts])
+        cat = {
+            k: np.concatenate([getattr(p, k) for p in parts])
+            for k in ("normals", "refl", "mu", "e", "interior")
+        }
+        return SimpleNamespace(**cat, y=y, scale=lookup_mix.fit_weights(y), level_mix=level_mix)
 
 
 def residual_mix(bake, each, free=False):
@@ -285,7 +312,7 @@ def fit_tables(
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=os.path.join(ROOT, "luts", lookup_mix.FILE))
+    ap.add_argument("--out", default=SHIPPED)
     ap.add_argument("--size", type=int, default=SIZE)
     ap.add_argument(
         "--eval-only", action="store_true", help="measure the shipped tables, fit nothing"
@@ -293,6 +320,17 @@ def main():
     ap.add_argument("--wide-deg", type=float, help="EnvConfig.lights_wide_deg (experiments)")
     ap.add_argument("--wide-ratio", type=float, help="EnvConfig.lights_wide_ratio")
     ap.add_argument("--compact-ratio", type=float, help="EnvConfig.lights_compact_ratio")
+    ap.add_argument(
+        "--turns",
+        help="train also on each HDRI turned by these azimuths (degrees), e.g. 137.5 "
+        "(TurnedScenes; experiments)",
+    )
+    ap.add_argument(
+        "--tables", default="residual", help="with --rows: the tables refitted (full,residual)"
+    )
+    ap.add_argument(
+        "--grow-k", help="EnvConfig.lights_grow_k, e.g. 1,2,5 (experiments; 'off': none)"
+    )
     ap.add_argument("--rel-floor", type=float, help="lookup_mix.REL_FLOOR of the fit's weights")
     ap.add_argument(
         "--rows",
@@ -348,6 +386,9 @@ def main():
         LIGHTS_OVERRIDES["lights_wide_ratio"] = args.wide_ratio
     if args.compact_ratio is not None:
         LIGHTS_OVERRIDES["lights_compact_ratio"] = args.compact_ratio
+    if args.grow_k is not None:
+        grow = () if args.grow_k == "off" else tuple(float(g) for g in args.grow_k.split(","))
+        LIGHTS_OVERRIDES["lights_grow_k"] = grow
     if args.rel_floor is not None:
         lookup_mix.REL_FLOOR = args.rel_floor
     if args.lights is not None:
@@ -359,19 +400,25 @@ def main():
     if args.eval_only:
         evaluate(lookup_mix.load(path=args.out), eval_size)
         return
-    train = [Scene(n, args.size, rim=args.rim) for n in TRAIN]
+    turns = (0.0,) + tuple(float(t) for t in args.turns.split(",")) if args.turns else (0.0,)
+    train = [TurnedScenes(n, args.size, turns, rim=args.rim) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
+        names = tuple(args.tables.split(","))
         tables, report = fit_tables(
             train,
-            ("residual",),
+            names,
             rows,
             start=lookup_mix.load(),
             beam=args.beam,
             refine=not args.no_refine,
         )
-        tables["full"] = lookup_mix.load()["full"]
+        for name in lookup_mix.NAMES:
+            tables.setdefault(name, lookup_mix.load()[name])
+        if os.path.abspath(args.out) != os.path.abspath(SHIPPED):  # never half a shipped file
+            lookup_mix.save(tables, args.out, {"command": " ".join(sys.argv), "fit_report": report})
+            print(f"wrote {args.out}", file=sys.stderr, flush=True)
         evaluate(tables, eval_size)
         return
     base = None

@@ -113,9 +113,7 @@ def scheduled_cases(env, rough_list, size=24):
     single scatter of the rest, the exact single scatter of env) at the probe's interior."""
     cfg = lights_config()
     normals, _, _, inter = pr.probe_pixels(size)
-    ext = lights.extract_lights(
-        env, cfg.lights_k, cfg.lights_max, max_spread=np.radians(cfg.lights_wide_deg)
-    )
+    ext = bake.extract_lights(env, cfg)
     level_rough = list(prefilter.level_roughness(cfg.specular_levels))
     from_level = bake.light_from_levels([li.spread for li in ext.lights], level_rough, cfg)
     arr = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)

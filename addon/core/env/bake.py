@@ -92,6 +92,12 @@ class EnvConfig:
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
     #: against 6.0% in the levels; docs/beyond_split_sum.md "Sharp lobes").
     lights_compact_ratio: float = 0.75
+    #: Growing (lights.py step 6): the factors g of the mean luminance a light's region may grow
+    #: down to, lowest first, so the residual keeps no plateau of luminance lights_k x the mean
+    #: where a light was cut out (empty: off; lights.GROW_SPREAD limits the growth). Off: with
+    #: (1, 2, 5) and the residual table refitted, rung 5 gains from rough 0.45 up but loses at
+    #: 0.2-0.25 (docs/beyond_split_sum.md "Growing the lights' regions").
+    lights_grow_k: tuple = ()
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
     #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
     #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
@@ -110,6 +116,10 @@ class EnvConfig:
         d["multiple_rough"] = list(self.multiple_rough)
         d["diffuse_rough"] = list(self.diffuse_rough)
         d["diffuse_r"] = list(self.diffuse_r)
+        if self.lights_grow_k:
+            d["lights_grow_k"] = [float(g) for g in self.lights_grow_k]
+        else:
+            del d["lights_grow_k"]  # off: config hashes of earlier bakes stay valid
         if self.specular_keep is not None:
             d["specular_keep"] = [int(i) for i in self.specular_keep]
         else:
@@ -250,6 +260,20 @@ def source_sha256(source):
     return exr.array_sha256(np.asarray(source, dtype=np.float32))
 
 
+def extract_lights(image, config):
+    """The light extraction (lights.extract_lights) a bake with ``config`` makes of a prepared
+    image: up to lights_max regions above lights_k x the mean, of spread up to the larger of
+    lights_max_spread_deg and lights_wide_deg, grown by lights_grow_k."""
+    widest = max(config.lights_max_spread_deg, config.lights_wide_deg)
+    return lights_mod.extract_lights(
+        image,
+        config.lights_k,
+        config.lights_max,
+        max_spread=np.radians(widest),
+        grow_k=config.lights_grow_k,
+    )
+
+
 def light_from_levels(spreads, level_rough, config=EnvConfig()):
     """From level m_j of each light (light_shading): the first level whose alpha = rough^2 is
     at least ratio x spread, ratio = lights_compact_ratio for a compact light (spread at most
@@ -297,13 +321,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     extracted, free_idx = None, []
     sources = [(list(range(len(levels))), image, pyr, lights)]  # (level indices, source...)
     if cfg.lights_max > 0:
-        compact = np.radians(cfg.lights_max_spread_deg)
-        ext = lights_mod.extract_lights(
-            image,
-            cfg.lights_k,
-            cfg.lights_max,
-            max_spread=max(compact, np.radians(cfg.lights_wide_deg)),
-        )
+        ext = extract_lights(image, cfg)
         from_level = light_from_levels(
             [light.spread for light in ext.lights], [lv[0] for lv in levels], cfg
         )

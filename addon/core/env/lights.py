@@ -19,6 +19,13 @@ Issue 3 "Light extraction" and BEYOND_SPLIT_SUM.md ("Light extraction plus a fit
 5. Residual: the kept regions' texels are clamped to luminance T (colour kept); with
    ``clamp="all"`` every texel above T is clamped (the extra regions' excess is then dropped).
    With the default ``clamp="kept"``, residual + lights = image exactly: the energy is conserved.
+6. Growing (``grow_k``, hysteresis thresholding as in Canny 1986): clamped at T, a light's
+   region leaves a plateau of luminance T in the residual, often 1000x its dark surround (the
+   bundled studio.exr's softboxes), which the residual's prefiltered lookups spill onto the
+   pixels that see the surround. For each factor g of ``grow_k`` (lowest first) a kept region
+   is grown to the 8-connected region of Y > g Y_mean that holds it, and its excess taken over
+   g Y_mean instead, when that region holds no other kept light and its power spread is at
+   most ``grow_spread`` x the region's own (so a sun is not merged with the sky around it).
 
 Input: NaN, inf and negative components are treated as 0 (a documented fallback, counted in
 ``extra["sanitised_components"]``; the bundled courtyard.exr has 12 tiny negatives).
@@ -36,6 +43,9 @@ from . import equirect
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 DEFAULT_K = 10.0
 DEFAULT_MAX_LIGHTS = 4
+#: Growing (module docstring, step 6): a grown region's power spread may be at most this factor
+#: times the region's own.
+GROW_SPREAD = 1.25
 
 
 @dataclass
@@ -181,15 +191,54 @@ def label_regions(mask):
     return labels, 0
 
 
+def _region_stats(excess, om, d):
+    """(power RGB, luminance-weighted centroid (3,), luminance weight, spread) of an excess
+    image (H, W, 3) over texel solid angles om and directions d."""
+    ex_om = excess * om[..., None]
+    ylum = ex_om @ LUMA
+    centroid = np.einsum("hw,hwc->c", ylum, d)
+    weight = float(ylum.sum())
+    mean_cos = min(np.linalg.norm(centroid) / weight, 1.0) if weight > 0 else 1.0
+    return ex_om.sum(axis=(0, 1)), centroid, weight, float(np.sqrt(2.0 * (1.0 - mean_cos)))
+
+
+def _grow(img, lum, mean, om, d, regions, spreads, grow_k, grow_spread):
+    """Step 6 of the module docstring: per kept region (boolean masks ``regions``, power spreads
+    ``spreads``) the grown mask and its luminance floor (None: not grown)."""
+    out = [None] * len(regions)
+    for g in sorted(float(x) for x in grow_k):
+        low, _ = label_regions(lum > g * mean)
+        owner = [int(low[m].max()) for m in regions]  # a kept region lies in one low region
+        for j in range(len(regions)):
+            if out[j] is not None or owner.count(owner[j]) > 1:
+                continue
+            grown = low == owner[j]
+            floor = g * mean
+            excess = img * np.where(grown, 1.0 - floor / np.where(grown, lum, 1.0), 0.0)[..., None]
+            if _region_stats(excess, om, d)[3] <= grow_spread * max(spreads[j], 1e-12):
+                out[j] = (grown, floor)
+    return out
+
+
 def extract_lights(
-    image, k=DEFAULT_K, max_lights=DEFAULT_MAX_LIGHTS, clamp="kept", max_spread=None
+    image,
+    k=DEFAULT_K,
+    max_lights=DEFAULT_MAX_LIGHTS,
+    clamp="kept",
+    max_spread=None,
+    grow_k=(),
+    grow_spread=GROW_SPREAD,
 ):
     """Lights and residual of an equirect HDRI (H, W, 3), row 0 = top; see the module docstring.
     max_spread (radians): only regions whose power spread (Light.spread) is at most this can
-    become lights; wider ones stay in the residual (with clamp="kept")."""
+    become lights; wider ones stay in the residual (with clamp="kept"). grow_k: the factors of
+    step 6 (below k; empty: no growing), grow_spread its limit."""
     img, n_bad = _check(image)
     if not k > 0:
         raise ValueError(f"threshold factor k must be > 0, got {k}")
+    grow_k = tuple(float(g) for g in grow_k)
+    if any(not 0 < g < k for g in grow_k):
+        raise ValueError(f"grow_k factors must lie in (0, k = {k}), got {grow_k}")
     if clamp not in ("kept", "all"):
         raise ValueError(f"clamp must be 'kept' or 'all', got {clamp!r}")
     max_lights = int(max_lights)
@@ -237,11 +286,44 @@ def extract_lights(
                     spread=float(spread[r]),
                 )
             )
-    kept_mask = np.isin(labels, keep) if clamp == "kept" else mask
-    residual = img - excess * kept_mask[..., None]
-    per_light = [(excess * (labels == r)[..., None]).astype(np.float32) for r in keep]
-    excess_energy = float(np.sum(om * (excess @ LUMA)))
+    regions = [labels == r for r in keep]
+    per_light = [excess * m[..., None] for m in regions]
+    grown = (
+        _grow(
+            img,
+            lum,
+            mean,
+            om,
+            equirect.directions(h, w),
+            regions,
+            [li.spread for li in lights],
+            grow_k,
+            grow_spread,
+        )
+        if grow_k
+        else []
+    )
+    for j, got in enumerate(grown):
+        if got is None:
+            continue
+        m, floor = got
+        per_light[j] = img * np.where(m, 1.0 - floor / np.where(m, lum, 1.0), 0.0)[..., None]
+        power, c, _, spread_j = _region_stats(per_light[j], om, equirect.directions(h, w))
+        lights[j] = Light(
+            direction=c / np.linalg.norm(c),
+            solid_angle=float(om[m].sum()),
+            power=power,
+            n_texels=int(m.sum()),
+            peak_luminance=lights[j].peak_luminance,
+            spread=spread_j,
+        )
+    kept_mask = np.isin(labels, keep)
+    residual = img - sum(per_light, np.zeros_like(img))
+    if clamp == "all":  # the other regions' excess over T is dropped
+        residual = residual - excess * (mask & ~kept_mask)[..., None]
+    per_light = [e.astype(np.float32) for e in per_light]
     lights_energy = float(sum(light.luminance_power for light in lights))
+    unextracted = float(np.sum(om * (excess @ LUMA) * (mask & ~kept_mask)))
     return LightExtraction(
         lights=lights,
         residual=residual.astype(np.float32),
@@ -250,7 +332,7 @@ def extract_lights(
         k=float(k),
         total_energy=total,
         lights_energy=lights_energy,
-        unextracted_energy=excess_energy - lights_energy,
+        unextracted_energy=unextracted,
         n_regions=n,
         clamp=clamp,
         extra={"sanitised_components": n_bad},
