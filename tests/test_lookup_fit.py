@@ -174,3 +174,25 @@ def _plain_planted():
     """Three planted lookups that are all the plain one (t = s = 1): the mixture is the plain
     lookup with weight 1."""
     return np.ones((3, len(lookup_mix.MU_NODES), 2))
+
+
+def test_turned_copies_of_an_hdri_are_one_fit_case():
+    """tools/fit_lookup_mix.TurnedScenes: the turns' pixels side by side in one case, each
+    pixel sampling its own turn's levels, so the planted mixture is still found and the
+    leave-one-HDRI-out score holds every turn of an HDRI out together."""
+    from tools.fit_lookup_mix import TurnedScenes
+
+    parts = [_case(np.array(lobe)) for lobe in LOBES[:2]]
+    turned = TurnedScenes.__new__(TurnedScenes)
+    turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    case = turned.case("residual", ROUGH)
+    n = len(parts[0].mu)
+    assert len(case.mu) == 2 * n and case.y.size == sum(p.y.size for p in parts)
+    x = np.linspace(0.1, 0.5, 2 * n)
+    d = np.vstack([parts[0].refl, parts[1].refl])
+    got = case.level_mix(x, d)
+    np.testing.assert_array_equal(got[:n], parts[0].level_mix(x[:n], d[:n]))
+    np.testing.assert_array_equal(got[n:], parts[1].level_mix(x[n:], d[n:]))
+    keys, w, rss, yy = lookup_mix.fit_row([case, _case(np.array(LOBES[2]))], ROUGH, 3)
+    assert rss / yy < 1e-6
+    assert sorted(map(tuple, np.round(keys, 6))) == sorted(PLANTED)
