@@ -81,12 +81,12 @@ class EnvConfig:
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
     #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
     #: keep it and the node group gates its exact shading off by the same level weights.
-    #: Ratio 0.75 since the lights' tails are capped (light_shading.tail_cap; 1 with the
-    #: anisotropic widening alone, 2 with the isotropic one), measured against 0.875 and 1 by
-    #: refitting the table with each (tools/fit_lookup_mix.py --wide-ratio;
-    #: docs/beyond_split_sum.md "Which ratio").
+    #: Ratio 0.5 since the ellipse model and the keys per mu node (0.75 with the tail cap, 1 with
+    #: the anisotropic widening alone, 2 with the isotropic one), measured against 0.75 by
+    #: refitting the residual table with each (tools/fit_lookup_mix.py --wide-ratio;
+    #: docs/beyond_split_sum.md "Which ratio, with the ellipse model").
     lights_wide_deg: float = 30.0
-    lights_wide_ratio: float = 0.75
+    lights_wide_ratio: float = 0.5
     #: A compact light leaves the levels whose alpha is at least lights_compact_ratio x its
     #: spread: sharper lobes see the light's shape, which its level keeps and a (widened)
     #: point light does not (sunset's sun at rough 0.05: 26.4% single-scatter relL2 as a light
