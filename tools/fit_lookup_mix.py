@@ -405,17 +405,16 @@ def main():
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
-        names = tuple(args.tables.split(","))
-        tables, report = fit_tables(
+        shipped = lookup_mix.load()
+        refit, report = fit_tables(
             train,
-            names,
+            tuple(args.tables.split(",")),
             rows,
-            start=lookup_mix.load(),
+            start=shipped,
             beam=args.beam,
             refine=not args.no_refine,
         )
-        for name in lookup_mix.NAMES:
-            tables.setdefault(name, lookup_mix.load()[name])
+        tables = {**shipped, **refit}  # the tables not refitted as shipped
         if os.path.abspath(args.out) != os.path.abspath(SHIPPED):  # never half a shipped file
             lookup_mix.save(tables, args.out, {"command": " ".join(sys.argv), "fit_report": report})
             print(f"wrote {args.out}", file=sys.stderr, flush=True)

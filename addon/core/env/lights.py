@@ -191,20 +191,27 @@ def label_regions(mask):
     return labels, 0
 
 
+def _excess_over(img, lum, region, floor):
+    """L (1 - floor / Y) inside the boolean mask ``region``, 0 outside: the radiance above
+    luminance ``floor``, colour kept (step 4 with floor T, step 6 with g Y_mean)."""
+    scale = np.where(region, 1.0 - floor / np.where(region, lum, 1.0), 0.0)
+    return img * scale[..., None]
+
+
 def _region_stats(excess, om, d):
-    """(power RGB, luminance-weighted centroid (3,), luminance weight, spread) of an excess
-    image (H, W, 3) over texel solid angles om and directions d."""
+    """(power RGB, luminance-weighted centroid (3,), spread) of an excess image (H, W, 3) over
+    texel solid angles om and directions d."""
     ex_om = excess * om[..., None]
     ylum = ex_om @ LUMA
     centroid = np.einsum("hw,hwc->c", ylum, d)
     weight = float(ylum.sum())
     mean_cos = min(np.linalg.norm(centroid) / weight, 1.0) if weight > 0 else 1.0
-    return ex_om.sum(axis=(0, 1)), centroid, weight, float(np.sqrt(2.0 * (1.0 - mean_cos)))
+    return ex_om.sum(axis=(0, 1)), centroid, float(np.sqrt(2.0 * (1.0 - mean_cos)))
 
 
 def _grow(img, lum, mean, om, d, regions, spreads, grow_k, grow_spread):
     """Step 6 of the module docstring: per kept region (boolean masks ``regions``, power spreads
-    ``spreads``) the grown mask and its luminance floor (None: not grown)."""
+    ``spreads``) the grown mask and its excess over the lower floor (None: not grown)."""
     out = [None] * len(regions)
     for g in sorted(float(x) for x in grow_k):
         low, _ = label_regions(lum > g * mean)
@@ -213,10 +220,9 @@ def _grow(img, lum, mean, om, d, regions, spreads, grow_k, grow_spread):
             if out[j] is not None or owner.count(owner[j]) > 1:
                 continue
             grown = low == owner[j]
-            floor = g * mean
-            excess = img * np.where(grown, 1.0 - floor / np.where(grown, lum, 1.0), 0.0)[..., None]
-            if _region_stats(excess, om, d)[3] <= grow_spread * max(spreads[j], 1e-12):
-                out[j] = (grown, floor)
+            excess = _excess_over(img, lum, grown, g * mean)
+            if _region_stats(excess, om, d)[2] <= grow_spread * max(spreads[j], 1e-12):
+                out[j] = (grown, excess)
     return out
 
 
@@ -250,8 +256,7 @@ def extract_lights(
     thr = k * mean
     mask = lum > thr if mean > 0 else np.zeros((h, w), dtype=bool)
     labels, n = label_regions(mask)
-    scale = np.where(mask, 1.0 - thr / np.where(mask, lum, 1.0), 0.0)  # excess = scale * L
-    excess = img * scale[..., None]
+    excess = _excess_over(img, lum, mask, thr)
     lights = []
     keep = np.zeros(0, dtype=np.int64)
     if n:
@@ -288,27 +293,14 @@ def extract_lights(
             )
     regions = [labels == r for r in keep]
     per_light = [excess * m[..., None] for m in regions]
-    grown = (
-        _grow(
-            img,
-            lum,
-            mean,
-            om,
-            equirect.directions(h, w),
-            regions,
-            [li.spread for li in lights],
-            grow_k,
-            grow_spread,
-        )
-        if grow_k
-        else []
-    )
+    dirs = equirect.directions(h, w) if grow_k else None
+    spreads = [li.spread for li in lights]
+    grown = _grow(img, lum, mean, om, dirs, regions, spreads, grow_k, grow_spread) if grow_k else []
     for j, got in enumerate(grown):
         if got is None:
             continue
-        m, floor = got
-        per_light[j] = img * np.where(m, 1.0 - floor / np.where(m, lum, 1.0), 0.0)[..., None]
-        power, c, _, spread_j = _region_stats(per_light[j], om, equirect.directions(h, w))
+        m, per_light[j] = got
+        power, c, spread_j = _region_stats(per_light[j], om, dirs)
         lights[j] = Light(
             direction=c / np.linalg.norm(c),
             solid_angle=float(om[m].sum()),
