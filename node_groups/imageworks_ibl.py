@@ -209,8 +209,9 @@ FREE_EPS = 1e-6
 def specular_lookup(lay, table, n_lights=0):
     """`.IW Specular Lookup`: lookup k of a fitted mixture's table row (_fitted_pair).
 
-    Reads (t, s, w) from "lut:<table>" at the row's taps shifted by Column (k n_mu / width);
+    Reads (t, s, w, w^G) from "lut:<table>" at the row's taps shifted by Column (k n_mu / width);
     Color = w P(normalize(n + t (R - n)); min(s rough, the last level's rough)) from the level atlas
+    and Grazing = w^G P (the grazing lobe's weight, lookup_mix.grazing_weights)
     (the levels above rough 1 are wider GGX kernels that only these lookups read)
     (_specular_atlas); Gate j = w Share clamp(c - m_j + 1, 0, 1), c the level coordinate of
     that roughness and m_j = From Level j, light j's first level (lookup_mix.light_gates).
@@ -221,7 +222,7 @@ def specular_lookup(lay, table, n_lights=0):
     node, link and value set while it is built, at a cost that grows with the tree, so one
     tree of N nodes costs ~N^2 to build (bench build).
     """
-    g = Graph(SPECULAR_LOOKUP, 1, "One fitted prefiltered lookup of the level atlas")
+    g = Graph(SPECULAR_LOOKUP, 2, "One fitted prefiltered lookup of the level atlas")
     n = g.add_input("Normal", "vector", "Unit shading normal n (world space)", hide_value=True)
     refl_dir = g.add_input("Reflection", "vector", "Mirror direction R", hide_value=True)
     rough = g.add_input(
@@ -244,11 +245,13 @@ def specular_lookup(lay, table, n_lights=0):
             "Lights Free", "float", "1: read the light-free levels, every gate open", default=0.0
         )
     g.add_output("Color", "color", "w times the prefiltered radiance of the lookup")
+    g.add_output("Grazing", "color", "The grazing lobe's weight times the same radiance")
     for j in range(n_lights):
         g.add_output(f"Gate {j}", "float", f"This lookup's share of light {j}'s gate")
     tk = dict(taps)
     tk.update(U0=g.math("ADD", taps["U0"], column), U1=g.math("ADD", taps["U1"], column))
-    t, s, w = g.separate_color(channel.bilinear(g, f"lut:{table}", tk, "mix")[0])
+    mix_col, w_g = channel.bilinear(g, f"lut:{table}", tk, "mix")
+    t, s, w = g.separate_color(mix_col)
     nodes = list(lay["specular_rough"])
     d = g.vmath(
         "NORMALIZE",
@@ -259,6 +262,7 @@ def specular_lookup(lay, table, n_lights=0):
     c_k = _level_index(g, r_k, nodes) if len(nodes) > 1 else 0.0
     col = _specular_atlas(g, r_k, d, lay, t=c_k, free=free)
     g.set_output("Color", g.vmath("SCALE", col, scale=w))
+    g.set_output("Grazing", g.vmath("SCALE", col, scale=w_g))
     if n_lights:
         w_eff = g.math("MULTIPLY", w, share)
         for j, m_j in enumerate(from_levels):
@@ -309,7 +313,8 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     clamp(s_ik rough)): the fitted mixtures of the two table rows around rough, each read at
     its own row (linear in mu_o only) from "lut:<table>" (lookup_mix.table_image, predict).
 
-    Returns (prefiltered, gates): gates[j] = sum over the lookups of their weight times
+    Returns (prefiltered, grazing, gates): grazing = the same lookups with the grazing lobe's
+    weights (M_G, lookup_mix.grazing_weights); gates[j] = sum over the lookups of their weight times
     clamp(c_k - m_j + 1, 0, 1), c_k the lookup's level coordinate and m_j = from_levels[j] (a
     socket): the share of the level weights on levels without light j
     (lookup_mix.light_gates).
@@ -328,7 +333,7 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
         share = frac if dr else g.math("SUBTRACT", 1.0, frac)
         free = free_switch(g, y, lay) if from_levels else None  # rung 5 only
         extra = {} if free is None else {"Lights Free": free}
-        total = None
+        total = total_g = None
         for k in range(shape[1] // n_mu):  # the table's lookups per row (lookup_mix.K)
             one = g.group(
                 lookup_sub,
@@ -342,13 +347,15 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
                 **{f"From Level {j}": m_j for j, m_j in enumerate(from_levels)},
                 **extra,
             )
-            term = one["Color"]
+            term, term_g = one["Color"], one["Grazing"]
             total = term if total is None else g.vmath("ADD", total, term)
+            total_g = term_g if total_g is None else g.vmath("ADD", total_g, term_g)
             for j in range(len(from_levels)):
                 part = one[f"Gate {j}"]
                 gates[j] = part if gates[j] is None else g.math("ADD", gates[j], part)
-        rows.append(total)
-    return g.mix(frac, rows[0], rows[1]), gates
+        rows.append((total, total_g))
+    mixed = [g.mix(frac, rows[0][i], rows[1][i]) for i in (0, 1)]
+    return mixed[0], mixed[1], gates
 
 
 def _light_texel_u(j, count, which):
@@ -554,7 +561,9 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
                 )
             texels = _light_power_texels(g, count)
         from_levels = [m for _, m in texels]
-        prefiltered, gates = _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels)
+        prefiltered, grazing, gates = _fitted_pair(
+            g, table, mu, rough, n, refl_dir, lay, from_levels
+        )
     elif lay.get("specular_sampling", "atlas") == "atlas":
         prefiltered = _specular_atlas(g, rough, refl_dir, lay)
     else:
@@ -563,7 +572,17 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
             col = g.environment(f"env:spec:{lev}", refl_dir, label=f"specular {lev}")
             term = g.vmath("SCALE", col, scale=w)
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
-    single = g.vmath("MULTIPLY", prefiltered, e_f)
+    if lookup in ("fitted", "lights"):
+        # Fresnel split F = r + (F - r) (lookup_mix, the grazing lobe): r E M_1 + (E_F - r E) M_G.
+        r_e = g.vmath("MINIMUM", g.vmath("SCALE", r_c, scale=e), e_f)
+        single = g.vmath(
+            "ADD",
+            g.vmath("MULTIPLY", prefiltered, r_e),
+            g.vmath("MULTIPLY", grazing, g.vmath("SUBTRACT", e_f, r_e)),
+            label="single scatter",
+        )
+    else:
+        single = g.vmath("MULTIPLY", prefiltered, e_f)
     if lookup == "lights":
         powers = [p for p, _ in texels]
         single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, powers, gates))

@@ -196,3 +196,65 @@ def test_turned_copies_of_an_hdri_are_one_fit_case():
     keys, w, rss, yy = lookup_mix.fit_row([case, _case(np.array(LOBES[2]))], ROUGH, 3)
     assert rss / yy < 1e-6
     assert sorted(map(tuple, np.round(keys, 6))) == sorted(PLANTED)
+
+
+def test_the_grazing_lobes_weights_are_fitted_for_the_rows_keys_or_fall_back():
+    """lookup_mix.fit_lobe_weights: for a lobe made of the row's own lookups with other weights
+    (the planted mixture, the row's "F = 1" weights a single lookup), the fit finds the planted
+    weights where pixels pin the nodes down; for a lobe those lookups cannot follow better than
+    the fallback (targets equal to the fallback's own prediction, so nothing beats it on held-out
+    cases), it keeps the fallback."""
+    keys = np.repeat(np.array(PLANTED)[:, None, :], len(lookup_mix.MU_NODES), axis=1)
+    cases = [_case(np.array(d, float)) for d in LOBES]
+    fallback = np.zeros((len(lookup_mix.MU_NODES), 3))
+    fallback[:, 0] = 1.0
+    w, fitted, loo, rss_fb = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, fallback)
+    assert fitted and loo < 1e-8 * rss_fb
+    mass = sum(lookup_mix.hat(c.mu[c.interior], lookup_mix.MU_NODES).sum(0) for c in cases)
+    firm = mass >= 50.0
+    np.testing.assert_allclose(w[firm], np.broadcast_to(WEIGHTS, (firm.sum(), 3)), atol=1e-6)
+
+    planted_fallback = np.broadcast_to(np.array(WEIGHTS), fallback.shape)
+    w, fitted, loo, rss_fb = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, planted_fallback)
+    assert not fitted and rss_fb < 1e-10 * sum(
+        float((c.y * c.scale) @ (c.y * c.scale)) for c in cases
+    )
+    np.testing.assert_array_equal(w, planted_fallback)
+
+
+def test_grazing_weights_ride_in_the_tables_alpha_and_round_trip(tmp_path):
+    """The grazing lobe's weights w^G are the alpha of lookup k's texel (t, s, w, w^G); save/load
+    keep them (renormalised per mu node like w); a table without them reads w for both lobes."""
+    table = lookup_mix.mirror_table(3)
+    rng = np.random.default_rng(3)
+    w_g = rng.random(table["weights"].shape)
+    table["weights_grazing"] = w_g / w_g.sum(-1, keepdims=True)
+    img = lookup_mix.table_image(table)
+    n_mu = len(lookup_mix.MU_NODES)
+    for k in range(3):
+        np.testing.assert_allclose(
+            img[:, k * n_mu : (k + 1) * n_mu, 3], table["weights_grazing"][:, :, k], rtol=1e-6
+        )
+        np.testing.assert_array_equal(
+            img[:, k * n_mu : (k + 1) * n_mu, 2], table["weights"][..., k]
+        )
+    path = tmp_path / "mix.json"
+    lookup_mix.save({"full": table}, path, {"command": "test"})
+    back = lookup_mix.load(path=path)["full"]
+    np.testing.assert_allclose(back["weights_grazing"], table["weights_grazing"], atol=1e-6)
+    del table["weights_grazing"]
+    np.testing.assert_array_equal(lookup_mix.grazing_weights(table), table["weights"])
+    assert np.all(lookup_mix.table_image(table)[..., 3] == lookup_mix.table_image(table)[..., 2])
+
+
+def test_the_grazing_lobe_is_a_dielectrics_fresnel_less_its_reflectivity():
+    """phi_G(c) = F(c; GRAZING_R, 0) - GRAZING_R: zero at normal incidence (F(1) = r exactly,
+    Gulbrandsen 2014), 1 - r at grazing, non-negative and falling in between."""
+    from addon.core.fresnel import fresnel_artistic
+
+    c = np.linspace(0.0, 1.0, 201)
+    phi = lookup_mix.grazing_excess(c)
+    r = lookup_mix.GRAZING_R
+    assert abs(phi[-1]) < 1e-9 and abs(phi[0] - (1.0 - r)) < 1e-6
+    assert np.all(phi >= 0.0) and np.all(np.diff(phi) <= 1e-12)
+    np.testing.assert_allclose(phi, fresnel_artistic(c, r, 0.0) - r, atol=1e-12)

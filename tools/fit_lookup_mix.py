@@ -35,6 +35,7 @@ sys.path.insert(0, ROOT)
 from addon.core import light_shading, lookup_mix, split_model  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
+from addon.core.albedo import cosine_histogram as albedo_histogram  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
 from tools.beyond_split_sum import bundled_hdris  # noqa: E402
@@ -147,7 +148,60 @@ class Scene:
         p = self.mu.size
         return albedo_ss(self.mu, rough, np.ones((p, 3)), np.ones((p, 3)))[:, 0]
 
-    def case(self, which, rough):
+    def e_grazing(self, rough):
+        """(P,) the grazing lobe's albedo int f_ss phi_G mu_i dw (lookup_mix.grazing_excess)."""
+        hist, c = albedo_histogram(self.mu, rough)
+        return hist @ lookup_mix.grazing_excess(c)
+
+    def grazing_case(self, which, rough, table):
+        """The fit case of the grazing lobe's weights of `table`'s row `rough` (its lookups and
+        F = 1 weights as fitted): the target is the exact single scatter with F = phi_G, less
+        (rung 5) the lights as the node group shades them (gated by the F = 1 weights, every
+        gate open on the light-free rows); the columns read the levels alone."""
+        key = ("grazing", rough)
+        if key not in self._ref:
+            self._ref[key] = pr.single_scatter(
+                self.env, self.normals, rough, F1, F1, fresnel=lookup_mix.grazing_excess
+            )
+        y_all = self._ref[key]
+        y, bake = y_all, self.full
+        levels = self.full.specular
+        if which == "residual":
+            bake = self.lit
+            free_rough = split_model.free_rough_of(bake)
+            from_level = self.lights[:, light_shading.FROM_LEVEL]
+            gates = lookup_mix.light_gates(
+                table, self.mu, rough, bake.specular_rough, from_level, free_rough
+            )
+            y = y_all - light_shading.shade(
+                self.lights,
+                self.normals,
+                self.view,
+                rough,
+                F1,
+                F1,
+                gates=gates,
+                fresnel=lookup_mix.grazing_excess,
+            )
+            free = bool(lookup_mix.is_free(rough, free_rough))
+            levels = split_model.free_levels(bake) if free else bake.specular
+        nodes = bake.specular_rough
+        return SimpleNamespace(
+            normals=self.normals,
+            refl=self.refl,
+            mu=self.mu,
+            e=self.e_grazing(rough),
+            interior=self.interior,
+            y=y[self.interior].ravel(),
+            scale=lookup_mix.fit_weights(y_all[self.interior].ravel()),
+            level_mix=lambda x, d: split_model.level_mix(levels, nodes, x, d),
+        )
+
+    def case(self, which, rough, grazing=None):
+        """The fit case of table `which`'s row `rough`; grazing: that table (fitted), for the
+        case of its grazing lobe's weights (grazing_case)."""
+        if grazing is not None:
+            return self.grazing_case(which, rough, grazing)
         y = self.ref(rough)[self.interior].ravel()
         return SimpleNamespace(
             normals=self.normals,
@@ -179,7 +233,48 @@ class Scene:
             "fit2": self.metrics(fit, rough),
             "lights+plain": self.metrics(res_plain, rough),
             "lights+fit2": self.metrics(res_fit, rough),
+            **self.dielectric(tables["residual"], rough),
         }
+
+    def dielectric(self, table, rough, r=lookup_mix.GRAZING_R):
+        """Rung 5's single scatter of a dielectric (reflectivity r, edge tint 0) as the node group
+        computes it, E_F M_1 (F = 1 weights alone) and r E M_1 + (E_F - r E) M_G (the grazing
+        lobe), plus the lights with the exact Fresnel: {name: (relL2, MRE)} against the exact
+        single scatter of that Fresnel."""
+        p = self.mu.size
+        rr, gg = np.full((p, 3), r), np.zeros((p, 3))
+        ref = pr.single_scatter(self.env, self.normals, rough, rr[0], gg[0])
+        e, e_f = self.e(rough)[:, None], albedo_ss(self.mu, rough, rr, gg)
+        bake = self.lit
+        free_rough = split_model.free_rough_of(bake)
+        levels = lambda x, d: split_model.level_mix(bake.specular, bake.specular_rough, x, d)  # noqa: E731
+        free = lambda x, d: split_model.level_mix(  # noqa: E731
+            split_model.free_levels(bake), bake.specular_rough, x, d
+        )
+        m1, m_g = (
+            lookup_mix.predict(
+                levels, self.normals, self.refl, self.mu, rough, table, free, free_rough, grazing
+            )
+            for grazing in (False, True)
+        )
+        gates = lookup_mix.light_gates(
+            table,
+            self.mu,
+            rough,
+            bake.specular_rough,
+            self.lights[:, light_shading.FROM_LEVEL],
+            free_rough,
+        )
+        lit = light_shading.shade(self.lights, self.normals, self.view, rough, rr, gg, gates=gates)
+        return {
+            "dielectric, F=1 weights": self.figures_of(e_f * m1 + lit, ref),
+            "dielectric, grazing lobe": self.figures_of(
+                r * e * m1 + (e_f - r * e) * m_g + lit, ref
+            ),
+        }
+
+    def figures_of(self, approx, ref):
+        return figures(approx, ref, self.interior)
 
 
 class TurnedScenes:
@@ -192,8 +287,9 @@ class TurnedScenes:
         self.scenes = [Scene(name, size, rim=rim, turn_deg=t) for t in turns]
         self.name = name
 
-    def case(self, which, rough):
-        parts = [s.case(which, rough) for s in self.scenes]
+    def case(self, which, rough, grazing=None):
+        extra = {} if grazing is None else {"grazing": grazing}
+        parts = [s.case(which, rough, **extra) for s in self.scenes]
         if len(parts) == 1:
             return parts[0]
         cut = np.cumsum([len(p.mu) for p in parts])[:-1]
@@ -310,6 +406,37 @@ def fit_tables(
     return tables, report
 
 
+def fit_grazing(scenes, tables, names=lookup_mix.NAMES):
+    """Add to each table its grazing lobe's weights (lookup_mix's docstring), row by row, for
+    the row's lookups as fitted: non-negative, summing to 1 per mu node (refine_row without
+    moves). Row 0 (a mirror), a row of the plain lookup alone (is_plain_row: the small sun's
+    row 0.1) and a row whose fit does not predict held-out HDRIs better than the F = 1 weights
+    (lookup_mix.fit_lobe_weights) keep their F = 1 weights. Returns the report
+    {"<name> <rough>": {leave-one-HDRI-out and F = 1 weights' relative rms, fitted}}."""
+    report = {}
+    for which in names:
+        table = tables[which]
+        w_g = np.array(table["weights"], np.float64)
+        keys = lookup_mix.per_node_keys(table["keys"])
+        for i, rough in enumerate(lookup_mix.ROUGH_NODES):
+            if rough == 0.0 or lookup_mix.is_plain_row(keys[i], table["weights"][i]):
+                continue
+            cases = [s.case(which, rough, grazing=table) for s in scenes]
+            w_g[i], fitted, loo, rss_f1 = lookup_mix.fit_lobe_weights(
+                cases, rough, keys[i], table["weights"][i]
+            )
+            yy = sum(float((c.y * c.scale) @ (c.y * c.scale)) for c in cases)
+            entry = {
+                "held_out_relative_rms": float(np.sqrt(loo / yy)),
+                "f1_weights_relative_rms": float(np.sqrt(rss_f1 / yy)),
+                "fitted": fitted,
+            }
+            report[f"{which} {rough:.1f}"] = entry
+            print(f"  grazing {which} {rough:.1f}: {entry}", file=sys.stderr, flush=True)
+        table["weights_grazing"] = w_g
+    return report
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=SHIPPED)
@@ -336,6 +463,12 @@ def main():
         "--rows",
         help="refit only these roughness rows of the residual table, "
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
+    )
+    ap.add_argument(
+        "--grazing-only",
+        action="store_true",
+        help="fit only the grazing lobe's weights of the tables in --out for their lookups "
+        "(fit_grazing), keeping everything else",
     )
     ap.add_argument("--k", type=int, default=lookup_mix.K, help="lookups per row")
     ap.add_argument(
@@ -403,6 +536,24 @@ def main():
     turns = (0.0,) + tuple(float(t) for t in args.turns.split(",")) if args.turns else (0.0,)
     train = [TurnedScenes(n, args.size, turns, rim=args.rim) for n in TRAIN]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+    if args.grazing_only:
+        with open(args.out) as f:
+            doc = json.load(f)
+        tables = lookup_mix.load(path=args.out)
+        doc["grazing_report"] = fit_grazing(train, tables)
+        doc["grazing"] = {
+            "command": " ".join(["nice .venv/bin/python tools/fit_lookup_mix.py"] + sys.argv[1:]),
+            "lobe": f"F(c; {lookup_mix.GRAZING_R}, 0) - {lookup_mix.GRAZING_R}",
+        }
+        for name, table in tables.items():  # the rest of the file byte for byte as it was
+            w_g = np.asarray(table["weights_grazing"]).round(6).tolist()
+            doc["tables"][name]["weights_grazing"] = w_g
+        with open(args.out, "w") as f:
+            json.dump(doc, f, indent=1, sort_keys=True)
+            f.write("\n")
+        print(f"wrote {args.out} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
+        evaluate(tables, eval_size)
+        return
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
         shipped = lookup_mix.load()
@@ -415,6 +566,7 @@ def main():
             refine=not args.no_refine,
         )
         tables = {**shipped, **refit}  # the tables not refitted as shipped
+        fit_grazing(train, tables, tuple(args.tables.split(",")))
         if os.path.abspath(args.out) != os.path.abspath(SHIPPED):  # never half a shipped file
             lookup_mix.save(tables, args.out, {"command": " ".join(sys.argv), "fit_report": report})
             print(f"wrote {args.out}", file=sys.stderr, flush=True)
@@ -427,7 +579,9 @@ def main():
     tables, report = fit_tables(
         train, k=args.k, beam=args.beam, refine=not args.no_refine, base_keys=base
     )
+    grazing_report = fit_grazing(train, tables)
     meta = {
+        "grazing_report": grazing_report,
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py"
         + (" --refine-only" if args.refine_only else ""),
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
@@ -458,7 +612,14 @@ def evaluate(tables, size):
     """Print the held-out table (TEST HDRIs) of every rung."""
     print(f"\nlights: {light_shading.shipped_model()}")
     print("\nSingle scatter, held-out HDRIs, relL2 / MRE (%), baked levels:\n")
-    names = ("plain", "fit2", "lights+plain", "lights+fit2")
+    names = (
+        "plain",
+        "fit2",
+        "lights+plain",
+        "lights+fit2",
+        "dielectric, F=1 weights",
+        "dielectric, grazing lobe",
+    )
     print("| HDRI | rough | " + " | ".join(names) + " |")
     print("|---|---:|" + "---:|" * len(names))
     summary = {}

@@ -307,6 +307,7 @@ def shade(
     disc_radius=DISC_RADIUS,
     aspect_falloff=ASPECT_FALLOFF,
     ellipse_nodes=ELLIPSE_NODES,
+    fresnel=None,
 ):
     """Sum over lights of g_j L_j: (P, 3). lights: (L, COLUMNS) (lights_array); normals, view:
     (P, 3) unit (view towards the viewer); rough scalar or (P,); r, g: RGB (3,) or (P, 3);
@@ -314,7 +315,9 @@ def shade(
     model: "ellipse" (shipped; disc_radius, ellipse_nodes: its constants, for studies), "disc"
     (before; disc_radius, aspect_falloff) or "widened" (before that; studies), whose options are
     widen, widen_across (False: the isotropic widening) and tail_reach (the tail cap's
-    TAIL_REACH; None: the widening alone)."""
+    TAIL_REACH; None: the widening alone). fresnel: F(v.h) (P,) -> (P,) in place of
+    Gulbrandsen's F(r, g), for every channel (the fit of a lobe's weights: lookup_mix's
+    grazing lobe)."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
     lights = as_array(lights)
@@ -348,7 +351,7 @@ def shade(
             if tail_reach is not None:
                 dist = np.minimum(dist, tail_cap(n, v, refl, d, alpha, spread, tail_reach))
         g2 = ggx.smith_g2(nv, np.maximum(nl, ggx.MU_MIN), alpha)
-        f = fresnel_artistic(vh[:, None], r, g)
+        f = fresnel_artistic(vh[:, None], r, g) if fresnel is None else fresnel(vh)[:, None]
         scale = np.where(nl > 0.0, dist * g2 / (4.0 * nv), 0.0)
         per[j] = scale[:, None] * f * power[None, :]
         out += per[j] if gates is None else gates[:, j, None] * per[j]

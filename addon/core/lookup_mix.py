@@ -26,12 +26,27 @@ Between rows the two rows' whole mixtures are blended linearly in rough (2 K loo
 mu nodes the weights interpolate linearly: what the node group reads (one bilinear tap gives t,
 s and w at the pixel's mu_o), mirrored by predict().
 
+Fresnel (the grazing lobe). A dielectric's Fresnel rises towards grazing half vectors, so its
+lobe D G F leans away from the lobe D G the weights above were fitted for: E_F times the F = 1
+mixture left 15% relL2 on a plastic's single scatter at rough 0.5 under forest (scratch
+measurement, docs/beyond_split_sum.md "The grazing lobe"). Split F(c) = r + (F(c) - r) with
+r = F(1) the reflectivity (Gulbrandsen 2014: F(1) = r exactly); the second part's shape is
+close to one fixed function, the grazing excess phi_G(c) = F(c; GRAZING_R, 0) - GRAZING_R of a
+dielectric, so
+
+    L_ss ~= r E(mu_o) M_1 + (E_F(mu_o) - r E(mu_o)) M_G,
+
+M_1 the mixture above and M_G the same lookups (same directions and widths: no extra texture
+taps) with their own weights w^G_k(mu_o), fitted for the lobe D G phi_G (fit_grazing_row). Both
+sets of weights sum to 1 at every mu node, so a constant environment still gives exactly E_F.
+A metal (E_F ~ r E) reads M_1 as before.
+
 Two tables ship (luts/lookup_mix.json): "full" fitted on the whole environment (rung 4) and
 "residual" fitted on the levels of a bake with lights (rung 5): there each lookup's column
 carries the lights its levels leave out, shaded exactly by light_shading.py with their gates
 (light_gates), and the target is the whole environment's exact single scatter. Node image
 "lut:mix_<name>" (table_image): (n_rough, K n_mu) RGBA, row i =
-rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k(mu_j), s_k(mu_j), w_k(mu_j), 0).
+rough_i (row 0 = bottom), texel (i, k n_mu + j) = (t_k(mu_j), s_k(mu_j), w_k(mu_j), w^G_k(mu_j)).
 """
 
 from __future__ import annotations
@@ -56,6 +71,9 @@ CANDIDATE_S = (0.5, 0.75, 1.0, 1.5, 2.0)
 #: the levels above rough 1 are the GGX prefilter at alpha > 1, wider than any rough <= 1.
 WIDTH_MAX = float(DEFAULT_ROUGH[-1])
 FILE = "lookup_mix.json"
+#: The dielectric whose grazing excess F(c; GRAZING_R, 0) - GRAZING_R shapes the grazing lobe
+#: (Gulbrandsen's Fresnel at edge tint 0: a dielectric of IOR 1.5).
+GRAZING_R = 0.04
 NAMES = ("full", "residual")
 
 
@@ -84,12 +102,33 @@ def mirror_table(k=K):
     keys = np.ones((len(ROUGH_NODES), k, len(MU_NODES), 2))
     w = np.zeros((len(ROUGH_NODES), len(MU_NODES), k))
     w[:, :, 0] = 1.0
-    return {"rough": list(ROUGH_NODES), "mu": list(MU_NODES), "keys": keys, "weights": w}
+    return {
+        "rough": list(ROUGH_NODES),
+        "mu": list(MU_NODES),
+        "keys": keys,
+        "weights": w,
+        "weights_grazing": w.copy(),
+    }
+
+
+def grazing_weights(table):
+    """The grazing lobe's weights (n_rough, n_mu, K); a table without them (fitted before the
+    grazing lobe) reads its F = 1 weights: M_G = M_1, the plain E_F M_1."""
+    return np.asarray(table.get("weights_grazing", table["weights"]), np.float64)
+
+
+def grazing_excess(c):
+    """phi_G(c) = F(c; GRAZING_R, 0) - GRAZING_R: the Fresnel of the grazing lobe (>= 0)."""
+    from .fresnel import fresnel_artistic
+
+    c = np.clip(np.asarray(c, np.float64), 0.0, 1.0)
+    return np.maximum(fresnel_artistic(c, GRAZING_R, 0.0) - GRAZING_R, 0.0)
 
 
 def table_image(table):
     """(n_rough, K n_mu, 4) float32 node image (Blender orientation: row 0 = rough 0)."""
     keys, w = per_node_keys(table["keys"]), np.asarray(table["weights"])
+    w_g = grazing_weights(table)
     n_r, n_mu, n_k = w.shape
     out = np.zeros((n_r, n_k * n_mu, 4), np.float32)
     for k in range(n_k):
@@ -97,6 +136,7 @@ def table_image(table):
         out[:, cols, 0] = keys[:, k, :, 0]
         out[:, cols, 1] = keys[:, k, :, 1]
         out[:, cols, 2] = w[:, :, k]
+        out[:, cols, 3] = w_g[:, :, k]
     return out
 
 
@@ -117,13 +157,15 @@ def rows_at(table, rough):
     return i0, t - i0
 
 
-def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
+def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None, grazing=False):
     """(1 - f) M_i0 + f M_i0+1 with M_i = sum_k w_ik(mu) sample(t_ik(mu), clamp(s_ik(mu)
     rough)): t, s and w hat-linear in mu (the node group reads them by one bilinear tap). A row
     whose roughness is >= free_rough (is_free) samples with free_sample instead (rung 5 on a
-    bake with light-free levels); None: every row with `sample`."""
+    bake with light-free levels); None: every row with `sample`. grazing: the grazing lobe's
+    weights w^G (grazing_weights) instead of w."""
     rough = np.broadcast_to(np.asarray(rough, np.float64), mu.shape)
-    keys, w = per_node_keys(table["keys"]), np.asarray(table["weights"])
+    keys = per_node_keys(table["keys"])
+    w = grazing_weights(table) if grazing else np.asarray(table["weights"])
     row_rough = np.asarray(table["rough"], np.float64)
     i0, f = rows_at(table, rough)
     hm = hat(mu, table["mu"])  # (P, M)
@@ -144,19 +186,22 @@ def _mixture(table, mu, rough, sample, free_sample=None, free_rough=None):
     return out
 
 
-def predict(level_mix, normals, refl, mu, rough, table, free_mix=None, free_rough=None):
+def predict(
+    level_mix, normals, refl, mu, rough, table, free_mix=None, free_rough=None, grazing=False
+):
     """(1 - f) M_i0 + f M_i0+1: the mixtures of the two rows around each pixel's roughness,
     M_i = sum_k w_ik(mu) P(d_ik; clamp(s_ik rough)), blended linearly in rough (each row's
     lookups keep their own directions and widths: interpolating t and s between rows that
     chose different lookups would make lookups nobody fitted). (P, 3).
     level_mix(rough (P,), directions (P, 3)) samples the prefiltered levels; free_mix the
-    light-free levels, which rows of roughness >= free_rough read (rung 5, is_free)."""
+    light-free levels, which rows of roughness >= free_rough read (rung 5, is_free).
+    grazing: M_G, the same lookups with the grazing lobe's weights (the module docstring)."""
 
     def sample_of(mix):
         return lambda t, x: mix(x, lerp_dirs(normals, refl, t))
 
     free = None if free_mix is None else sample_of(free_mix)
-    out = _mixture(table, mu, rough, sample_of(level_mix), free, free_rough)
+    out = _mixture(table, mu, rough, sample_of(level_mix), free, free_rough, grazing)
     return out if np.ndim(out) else np.zeros(np.shape(normals))
 
 
@@ -394,11 +439,7 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
     hats = [hat(c.mu, MU_NODES) for c in cases]
 
     def block(ci, kk):
-        c, hm = cases[ci], hats[ci]
-        x = np.clip((hm @ kk[:, 1]) * rough, 0.0, WIDTH_MAX)
-        p = c.level_mix(x, lerp_dirs(c.normals, c.refl, hm @ kk[:, 0]))[c.interior]
-        he = (hm * c.e[:, None])[c.interior]
-        return (he[:, None, :] * p[:, :, None]).reshape(-1, n_mu)
+        return _lookup_block(cases[ci], hats[ci], kk, rough)
 
     blocks = [[block(ci, keys[k]) for k in range(n_k)] for ci in range(len(cases))]
 
@@ -440,6 +481,43 @@ def refine_row(cases, rough, keys, steps=REFINE_STEPS, max_sweeps=1):
     x, rss, yy = fit_all(systems(blocks))
     w = fill_uncovered(x.reshape(n_k, n_mu).T, cover)
     return keys, w, float(rss), float(yy)
+
+
+def _lookup_block(case, hm, kk, rough):
+    """Design columns (interior pixels x 3, n_mu) of one lookup with per-node keys kk (n_mu, 2):
+    E hat_j(mu) P(d(t(mu)); clamp(s(mu) rough)), t and s hat-linear in mu as the node reads them."""
+    x = np.clip((hm @ kk[:, 1]) * rough, 0.0, WIDTH_MAX)
+    p = case.level_mix(x, lerp_dirs(case.normals, case.refl, hm @ kk[:, 0]))[case.interior]
+    he = (hm * case.e[:, None])[case.interior]
+    return (he[:, None, :] * p[:, :, None]).reshape(-1, hm.shape[1])
+
+
+def fit_lobe_weights(cases, rough, keys, fallback):
+    """Weights (n_mu, K) of a row's lookups (keys (K, n_mu, 2), fixed) for another lobe's cases
+    (the grazing lobe: tools/fit_lookup_mix.fit_grazing), non-negative and summing to 1 per mu
+    node, or `fallback` (n_mu, K) (the row's F = 1 weights) where the fit does not predict
+    held-out HDRIs better: the leave-one-case-out residual of the fitted weights against the
+    residual of `fallback` on the same cases. Returns (weights, fitted: bool, loo, fallback rss)."""
+    keys = per_node_keys(np.array(keys, np.float64)[None])[0]
+    n_k = keys.shape[0]
+    systems = []
+    for c in cases:
+        hm = hat(c.mu, MU_NODES)
+        cols = np.hstack([_lookup_block(c, hm, keys[k], rough) for k in range(n_k)])
+        systems.append(_system([c], lambda _, a=cols: a))
+    loo = _held_out_residual(systems, n_k)
+    x_fb = np.asarray(fallback, np.float64).T.ravel()
+    rss_fb = sum(_residual(x_fb, g, rhs, yy) for g, rhs, yy in systems)
+    if not loo < rss_fb:
+        return np.array(fallback, np.float64), False, float(loo), float(rss_fb)
+    g, rhs = sum(q[0] for q in systems), sum(q[1] for q in systems)
+    x = _solve_sum_to_one(g, rhs, n_k)
+    return (
+        fill_uncovered(x.reshape(n_k, -1).T, covered_nodes(cases)),
+        True,
+        float(loo),
+        float(rss_fb),
+    )
 
 
 def is_plain_row(keys, w):
@@ -502,6 +580,11 @@ def save(tables, path, meta):
             "mu": list(t["mu"]),
             "keys": np.asarray(t["keys"]).round(6).tolist(),
             "weights": np.asarray(t["weights"]).round(6).tolist(),
+            **(
+                {"weights_grazing": np.asarray(t["weights_grazing"]).round(6).tolist()}
+                if "weights_grazing" in t
+                else {}
+            ),
         }
         for name, t in tables.items()
     }
@@ -528,4 +611,7 @@ def load(lut_dir=None, path=None):
             # the file rounds to 6 decimals; the weights of every mu node sum to 1 again
             "weights": w / w.sum(axis=-1, keepdims=True),
         }
+        if "weights_grazing" in t:
+            w_g = np.asarray(t["weights_grazing"], np.float64)
+            out[name]["weights_grazing"] = w_g / w_g.sum(axis=-1, keepdims=True)
     return out

@@ -181,7 +181,7 @@ def _hot_part(normals, mo, q_dirs, q_w, q_l, alpha, table):
     return np.einsum("pq,qc->pc", f_mu, _fresnel_lookup(table, oh) * q_l)
 
 
-def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32):
+def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32, fresnel=None):
     """Single-scatter radiance (P, 3) under the bilinearly interpolated environment.
 
     Exact decomposition: L = sum of the hot texels' tents (Gauss-Legendre quadrature over each
@@ -189,6 +189,8 @@ def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32):
     residual is summed over its texels, area-downsampled to residual_height(alpha) (BRDF at the
     texel centres; texels at most half the lobe's width), when alpha >= ALPHA_TEXEL_SUM, and
     otherwise integrated with k x k stratified visible-normal samples (the lobe is then narrow).
+    fresnel: F(c) (N,) -> (N,) in place of Gulbrandsen's F(c; r, g), for every channel (the
+    lobe of lookup_mix's grazing weights).
     """
     rng = seeded_rng(seed)
     alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
@@ -197,6 +199,8 @@ def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32):
     r = np.broadcast_to(np.asarray(r, np.float64), (3,))
     g = np.broadcast_to(np.asarray(g, np.float64), (3,))
     table = _fresnel_table(r, g)
+    if fresnel is not None:
+        table = np.repeat(np.asarray(fresnel(np.linspace(0.0, 1.0, table.shape[0])))[:, None], 3, 1)
     residual, (q_dirs, q_w, q_l), texels = decompose(env, alpha)
     texel_sum = texels is not None
     if texel_sum:

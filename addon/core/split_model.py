@@ -96,7 +96,8 @@ def radiance(
     one of LOOKUPS, as in the node group: "dominant" / "reflection" read one level pair along
     the dominant direction / R; "fitted" reads the fitted pair of table "full", "lights" the
     pair of table "residual" from the bake's (residual) levels plus the bake's lights shaded
-    exactly (light_shading.shade). mix_tables: {name: table} (default lookup_mix.load())."""
+    exactly (light_shading.shade); both fitted rungs split the Fresnel, r E M_1 + (E_F - r E)
+    M_G (lookup_mix, the grazing lobe). mix_tables: {name: table} (default lookup_mix.load())."""
     if lookup not in LOOKUPS:
         raise ValueError(f"unknown specular lookup {lookup!r}: use one of {LOOKUPS}")
     n = np.asarray(normals, np.float64)
@@ -118,17 +119,26 @@ def radiance(
         tables = mix_tables or lookup_mix.load()
         table = tables["full" if lookup == "fitted" else "residual"]
         free_rough = free_rough_of(bake) if lookup == "lights" else None
-        p = lookup_mix.predict(
-            lambda x, d: level_mix(bake.specular, bake.specular_rough, x, d),
-            n,
-            refl_dir,
-            mu,
-            rough,
-            table,
-            free_mix=lambda x, d: level_mix(free_levels(bake), bake.specular_rough, x, d),
-            free_rough=free_rough,
+        p, p_g = (
+            lookup_mix.predict(
+                lambda x, d: level_mix(bake.specular, bake.specular_rough, x, d),
+                n,
+                refl_dir,
+                mu,
+                rough,
+                table,
+                free_mix=lambda x, d: level_mix(free_levels(bake), bake.specular_rough, x, d),
+                free_rough=free_rough,
+                grazing=grazing,
+            )
+            for grazing in (False, True)
         )
-    out = p * parts["E_F"] + (1.0 - e) * parts["F_ms"] * m
+        # The Fresnel split F = r + (F - r) (lookup_mix, the grazing lobe).
+        r_e = np.minimum(r * e, parts["E_F"])
+        single = p * r_e + p_g * (parts["E_F"] - r_e)
+    else:
+        single = p * parts["E_F"]
+    out = single + (1.0 - e) * parts["F_ms"] * m
     if lookup == "lights":
         if getattr(bake, "lights", None) is None:
             raise ValueError("lookup 'lights' needs a bake with extracted lights")
