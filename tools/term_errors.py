@@ -1,0 +1,93 @@
+"""Each term's error of the node group, evaluated in numpy, against the exact model's terms.
+
+    .venv/bin/python tools/term_errors.py --hdri courtyard --material plastic --rough 0.2,0.5,0.8
+
+The node group (node_groups/imageworks_ibl.build at its default rung, one term at a time) is
+interpreted by node_groups._eval on the probe's pixels with the default bake of the HDRI (rung
+5's lights); the reference is probe_reference.render_exact, whose terms are the exact single
+scatter, multiple scattering and diffuse. Prints relL2 / MRE (%) of the whole material and of
+each term, and of the whole material with one term replaced by its exact value (which term the
+error comes from). The interpreter is what tests/test_probe_blender.py checks Eevee against, so
+these figures follow docs/accuracy.md's Eevee columns closely (courtyard plastic at rough 0.5,
+before the grazing lobe: 4.34 / 2.21% here, 4.3 / 2.2% in Eevee), in seconds per case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from addon.core import node_images  # noqa: E402
+from addon.core import probe_reference as pr  # noqa: E402
+from addon.core.env import bake as env_bake  # noqa: E402
+from addon.core.env import hdri  # noqa: E402
+from node_groups import _eval, imageworks_ibl  # noqa: E402
+from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+
+#: (reflectivity, edge tint, albedo) of docs/accuracy.md's materials.
+MATERIALS = {
+    "gold": ((0.944, 0.776, 0.373), (0.998, 0.981, 0.751), (0.0,) * 3),
+    "plastic": ((0.04,) * 3, (0.0,) * 3, (0.8, 0.3, 0.2)),
+    "semiconductor": ((0.5,) * 3, (1.0,) * 3, (1.0,) * 3),
+}
+
+
+def term_images(bake, size, rough, material):
+    """{term: (size, size, 3) image} of the node group evaluated in numpy, one term at a time."""
+    images, layout = node_images.node_images(bake)
+    normals, rows, cols, _ = pr.probe_pixels(size)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    r, g, rho = MATERIALS[material]
+    inputs = {
+        "Base Color": np.broadcast_to(rho, normals.shape),
+        "Reflectivity": np.broadcast_to(r, normals.shape),
+        "Edge Tint": np.broadcast_to(g, normals.shape),
+        "Roughness": np.full(len(normals), rough),
+    }
+    geometry = {"Normal": normals, "Incoming": view, "Position": normals}
+    out = {}
+    for term in imageworks_ibl.TERMS:
+        graph = imageworks_ibl.build(layout, terms=(term,))
+        color = _eval.evaluate(graph, inputs, geometry, images)["Color"][:, :3]
+        out[term] = pr._image(color, rows, cols, size)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hdri", default="courtyard")
+    ap.add_argument("--material", default="plastic", choices=sorted(MATERIALS))
+    ap.add_argument("--rough", default="0.2,0.5,0.8")
+    ap.add_argument("--size", type=int, default=32)
+    args = ap.parse_args()
+    path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = hdri.prepare(path)[0]
+    bake = env_bake.bake_terms(env, env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS))
+    r, g, rho = MATERIALS[args.material]
+
+    def fig(a, b):
+        with np.errstate(invalid="ignore"):
+            rel, mre = 100 * np.array(pr.metrics(a, b))
+        return f"{rel:.2f} / {mre:.2f}"
+
+    for rough in (float(x) for x in args.rough.split(",")):
+        ref, parts = pr.render_exact(env, args.size, rough, r, g, rho)
+        got = term_images(bake, args.size, rough, args.material)
+        total = sum(got.values())
+        cells = [f"whole {fig(total, ref)}"]
+        cells += [f"{t} {fig(got[t], parts[t])}" for t in got]
+        cells += [f"exact {t}: {fig(total - got[t] + parts[t], ref)}" for t in got]
+        print(f"{args.hdri} {args.material} rough {rough:g}: " + "; ".join(cells), flush=True)
+
+
+if __name__ == "__main__":
+    main()
