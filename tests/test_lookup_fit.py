@@ -208,14 +208,14 @@ def test_the_grazing_lobes_weights_are_fitted_for_the_rows_keys_or_fall_back():
     cases = [_case(np.array(d, float)) for d in LOBES]
     fallback = np.zeros((len(lookup_mix.MU_NODES), 3))
     fallback[:, 0] = 1.0
-    w, fitted, loo, rss_fb = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, fallback)
+    w, fitted, loo, rss_fb, _ = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, fallback)
     assert fitted and loo < 1e-8 * rss_fb
     mass = sum(lookup_mix.hat(c.mu[c.interior], lookup_mix.MU_NODES).sum(0) for c in cases)
     firm = mass >= 50.0
     np.testing.assert_allclose(w[firm], np.broadcast_to(WEIGHTS, (firm.sum(), 3)), atol=1e-6)
 
     planted_fallback = np.broadcast_to(np.array(WEIGHTS), fallback.shape)
-    w, fitted, loo, rss_fb = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, planted_fallback)
+    w, fitted, loo, rss_fb, _ = lookup_mix.fit_lobe_weights(cases, ROUGH, keys, planted_fallback)
     assert not fitted and rss_fb < 1e-10 * sum(
         float((c.y * c.scale) @ (c.y * c.scale)) for c in cases
     )

@@ -247,15 +247,8 @@ class Scene:
         e, e_f = self.e(rough)[:, None], albedo_ss(self.mu, rough, rr, gg)
         bake = self.lit
         free_rough = split_model.free_rough_of(bake)
-        levels = lambda x, d: split_model.level_mix(bake.specular, bake.specular_rough, x, d)  # noqa: E731
-        free = lambda x, d: split_model.level_mix(  # noqa: E731
-            split_model.free_levels(bake), bake.specular_rough, x, d
-        )
-        m1, m_g = (
-            lookup_mix.predict(
-                levels, self.normals, self.refl, self.mu, rough, table, free, free_rough, grazing
-            )
-            for grazing in (False, True)
+        m1, m_g = split_model.fitted_mixtures(
+            bake, self.normals, self.refl, self.mu, rough, table, free_rough
         )
         gates = lookup_mix.light_gates(
             table,
@@ -269,7 +262,7 @@ class Scene:
         return {
             "dielectric, F=1 weights": self.figures_of(e_f * m1 + lit, ref),
             "dielectric, grazing lobe": self.figures_of(
-                r * e * m1 + (e_f - r * e) * m_g + lit, ref
+                split_model.fresnel_split(m1, m_g, rr, e, e_f) + lit, ref
             ),
         }
 
@@ -408,10 +401,10 @@ def fit_tables(
 
 def fit_grazing(scenes, tables, names=lookup_mix.NAMES):
     """Add to each table its grazing lobe's weights (lookup_mix's docstring), row by row, for
-    the row's lookups as fitted: non-negative, summing to 1 per mu node (refine_row without
-    moves). Row 0 (a mirror), a row of the plain lookup alone (is_plain_row: the small sun's
-    row 0.1) and a row whose fit does not predict held-out HDRIs better than the F = 1 weights
-    (lookup_mix.fit_lobe_weights) keep their F = 1 weights. Returns the report
+    the row's lookups as fitted: non-negative, summing to 1 per mu node
+    (lookup_mix.fit_lobe_weights). Row 0 (a mirror), a row of the plain lookup alone
+    (is_plain_row: the small sun's row 0.1) and a row whose fit does not predict held-out HDRIs
+    better than the F = 1 weights keep their F = 1 weights. Returns the report
     {"<name> <rough>": {leave-one-HDRI-out and F = 1 weights' relative rms, fitted}}."""
     report = {}
     for which in names:
@@ -422,10 +415,9 @@ def fit_grazing(scenes, tables, names=lookup_mix.NAMES):
             if rough == 0.0 or lookup_mix.is_plain_row(keys[i], table["weights"][i]):
                 continue
             cases = [s.case(which, rough, grazing=table) for s in scenes]
-            w_g[i], fitted, loo, rss_f1 = lookup_mix.fit_lobe_weights(
+            w_g[i], fitted, loo, rss_f1, yy = lookup_mix.fit_lobe_weights(
                 cases, rough, keys[i], table["weights"][i]
             )
-            yy = sum(float((c.y * c.scale) @ (c.y * c.scale)) for c in cases)
             entry = {
                 "held_out_relative_rms": float(np.sqrt(loo / yy)),
                 "f1_weights_relative_rms": float(np.sqrt(rss_f1 / yy)),
@@ -548,9 +540,7 @@ def main():
         for name, table in tables.items():  # the rest of the file byte for byte as it was
             w_g = np.asarray(table["weights_grazing"]).round(6).tolist()
             doc["tables"][name]["weights_grazing"] = w_g
-        with open(args.out, "w") as f:
-            json.dump(doc, f, indent=1, sort_keys=True)
-            f.write("\n")
+        lookup_mix.write_doc(doc, args.out)
         print(f"wrote {args.out} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
         evaluate(tables, eval_size)
         return

@@ -37,7 +37,8 @@ dielectric, so
     L_ss ~= r E(mu_o) M_1 + (E_F(mu_o) - r E(mu_o)) M_G,
 
 M_1 the mixture above and M_G the same lookups (same directions and widths: no extra texture
-taps) with their own weights w^G_k(mu_o), fitted for the lobe D G phi_G (fit_grazing_row). Both
+taps) with their own weights w^G_k(mu_o), fitted for the lobe D G phi_G (fit_lobe_weights;
+tools/fit_lookup_mix.fit_grazing). Both
 sets of weights sum to 1 at every mu node, so a constant environment still gives exactly E_F.
 A metal (E_F ~ r E) reads M_1 as before.
 
@@ -107,7 +108,6 @@ def mirror_table(k=K):
         "mu": list(MU_NODES),
         "keys": keys,
         "weights": w,
-        "weights_grazing": w.copy(),
     }
 
 
@@ -497,7 +497,8 @@ def fit_lobe_weights(cases, rough, keys, fallback):
     (the grazing lobe: tools/fit_lookup_mix.fit_grazing), non-negative and summing to 1 per mu
     node, or `fallback` (n_mu, K) (the row's F = 1 weights) where the fit does not predict
     held-out HDRIs better: the leave-one-case-out residual of the fitted weights against the
-    residual of `fallback` on the same cases. Returns (weights, fitted: bool, loo, fallback rss)."""
+    residual of `fallback` on the same cases. Returns (weights, fitted: bool, loo, fallback rss,
+    yy), the residuals and yy (the weighted targets' squared norm) summed over the cases."""
     keys = per_node_keys(np.array(keys, np.float64)[None])[0]
     n_k = keys.shape[0]
     systems = []
@@ -508,16 +509,13 @@ def fit_lobe_weights(cases, rough, keys, fallback):
     loo = _held_out_residual(systems, n_k)
     x_fb = np.asarray(fallback, np.float64).T.ravel()
     rss_fb = sum(_residual(x_fb, g, rhs, yy) for g, rhs, yy in systems)
+    yy = float(sum(q[2] for q in systems))
     if not loo < rss_fb:
-        return np.array(fallback, np.float64), False, float(loo), float(rss_fb)
+        return np.array(fallback, np.float64), False, float(loo), float(rss_fb), yy
     g, rhs = sum(q[0] for q in systems), sum(q[1] for q in systems)
     x = _solve_sum_to_one(g, rhs, n_k)
-    return (
-        fill_uncovered(x.reshape(n_k, -1).T, covered_nodes(cases)),
-        True,
-        float(loo),
-        float(rss_fb),
-    )
+    w = fill_uncovered(x.reshape(n_k, -1).T, covered_nodes(cases))
+    return w, True, float(loo), float(rss_fb), yy
 
 
 def is_plain_row(keys, w):
@@ -588,6 +586,11 @@ def save(tables, path, meta):
         }
         for name, t in tables.items()
     }
+    write_doc(doc, path)
+
+
+def write_doc(doc, path):
+    """Write a lookup_mix.json document (save's format: sorted keys, one-space indent)."""
     with open(path, "w") as f:
         json.dump(doc, f, indent=1, sort_keys=True)
         f.write("\n")

@@ -124,7 +124,11 @@ def hot_quadrature(env, rows, cols, n=3):
     return dirs.reshape(-1, 3), (tent * d_omega).ravel(), radiance.reshape(-1, 3)
 
 
-def _fresnel_table(r, g, n=4097):
+#: Nodes of the Fresnel table over c = o.h in [0, 1] (linear interpolation between them).
+FRESNEL_NODES = 4097
+
+
+def _fresnel_table(r, g, n=FRESNEL_NODES):
     c = np.linspace(0.0, 1.0, n)
     return fresnel_artistic(c[:, None], r[None, :], g[None, :])  # (n, 3)
 
@@ -198,9 +202,11 @@ def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32, fresnel=No
     mo_all = np.maximum(mu_o, ggx.MU_MIN)
     r = np.broadcast_to(np.asarray(r, np.float64), (3,))
     g = np.broadcast_to(np.asarray(g, np.float64), (3,))
-    table = _fresnel_table(r, g)
-    if fresnel is not None:
-        table = np.repeat(np.asarray(fresnel(np.linspace(0.0, 1.0, table.shape[0])))[:, None], 3, 1)
+    if fresnel is None:
+        table = _fresnel_table(r, g)
+    else:
+        c = np.linspace(0.0, 1.0, FRESNEL_NODES)
+        table = np.repeat(np.asarray(fresnel(c), np.float64)[:, None], 3, axis=1)
     residual, (q_dirs, q_w, q_l), texels = decompose(env, alpha)
     texel_sum = texels is not None
     if texel_sum:

@@ -80,6 +80,30 @@ def dominant_direction(n, refl_dir, rough, gate=(0.3, 0.25)):
 LOOKUPS = ("dominant", "reflection", "fitted", "lights")
 
 
+def fitted_mixtures(bake, n, refl_dir, mu, rough, table, free_rough=None):
+    """(M_1, M_G), (P, 3) each: `table`'s fitted mixture in the bake's levels with its F = 1
+    weights and with its grazing lobe's weights (lookup_mix.predict); rows of roughness >=
+    free_rough read the light-free levels (rung 5; None: none)."""
+
+    def levels(x, d):
+        return level_mix(bake.specular, bake.specular_rough, x, d)
+
+    def free(x, d):
+        return level_mix(free_levels(bake), bake.specular_rough, x, d)
+
+    return tuple(
+        lookup_mix.predict(levels, n, refl_dir, mu, rough, table, free, free_rough, grazing)
+        for grazing in (False, True)
+    )
+
+
+def fresnel_split(m_1, m_g, r, e, e_f):
+    """The fitted rungs' single scatter before the lights, r E M_1 + (E_F - r E) M_G, with r E
+    clamped to E_F as the node group does (lookup_mix, the grazing lobe): (P, 3)."""
+    r_e = np.minimum(r * e, e_f)
+    return m_1 * r_e + m_g * (e_f - r_e)
+
+
 def radiance(
     bake,
     normals,
@@ -119,23 +143,8 @@ def radiance(
         tables = mix_tables or lookup_mix.load()
         table = tables["full" if lookup == "fitted" else "residual"]
         free_rough = free_rough_of(bake) if lookup == "lights" else None
-        p, p_g = (
-            lookup_mix.predict(
-                lambda x, d: level_mix(bake.specular, bake.specular_rough, x, d),
-                n,
-                refl_dir,
-                mu,
-                rough,
-                table,
-                free_mix=lambda x, d: level_mix(free_levels(bake), bake.specular_rough, x, d),
-                free_rough=free_rough,
-                grazing=grazing,
-            )
-            for grazing in (False, True)
-        )
-        # The Fresnel split F = r + (F - r) (lookup_mix, the grazing lobe).
-        r_e = np.minimum(r * e, parts["E_F"])
-        single = p * r_e + p_g * (parts["E_F"] - r_e)
+        p, p_g = fitted_mixtures(bake, n, refl_dir, mu, rough, table, free_rough)
+        single = fresnel_split(p, p_g, r, e, parts["E_F"])
     else:
         single = p * parts["E_F"]
     out = single + (1.0 - e) * parts["F_ms"] * m
