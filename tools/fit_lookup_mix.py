@@ -186,15 +186,11 @@ class Scene:
             free = bool(lookup_mix.is_free(rough, free_rough))
             levels = split_model.free_levels(bake) if free else bake.specular
         nodes = bake.specular_rough
-        return SimpleNamespace(
-            normals=self.normals,
-            refl=self.refl,
-            mu=self.mu,
-            e=self.e_grazing(rough),
-            interior=self.interior,
-            y=y[self.interior].ravel(),
-            scale=lookup_mix.fit_weights(y_all[self.interior].ravel()),
-            level_mix=lambda x, d: split_model.level_mix(levels, nodes, x, d),
+        return self._fit_case(
+            self.e_grazing(rough),
+            y,
+            lambda x, d: split_model.level_mix(levels, nodes, x, d),
+            weigh_by=y_all,
         )
 
     def case(self, which, rough, grazing=None):
@@ -202,16 +198,23 @@ class Scene:
         case of its grazing lobe's weights (grazing_case)."""
         if grazing is not None:
             return self.grazing_case(which, rough, grazing)
-        y = self.ref(rough)[self.interior].ravel()
+        return self._fit_case(self.e(rough), self.ref(rough), self.mix(which, rough))
+
+    def _fit_case(self, e, y, level_mix, weigh_by=None):
+        """A case of lookup_mix's fits: the probe's pixels, the lobe's albedo e (P,), the
+        target y (P, 3) over the interior pixels, weighted (fit_weights) by weigh_by (default
+        y), and the levels' level_mix."""
+        y = y[self.interior].ravel()
+        weigh_by = y if weigh_by is None else weigh_by[self.interior].ravel()
         return SimpleNamespace(
             normals=self.normals,
             refl=self.refl,
             mu=self.mu,
-            e=self.e(rough),
+            e=e,
             interior=self.interior,
             y=y,
-            scale=lookup_mix.fit_weights(y),
-            level_mix=self.mix(which, rough),
+            scale=lookup_mix.fit_weights(weigh_by),
+            level_mix=level_mix,
         )
 
     def metrics(self, approx, rough):
