@@ -79,6 +79,51 @@ def test_baked_levels_match_the_exact_prefiltered_radiance(city):
         assert _rel(b.specular[1 + i], exact_tail.specular[i]) < 1e-3
 
 
+def _texel_rel(a, b):
+    """Mean per-texel relative error of luminance, with the MRE's floor of 1e-3 x the mean."""
+    luma = np.array([0.2126, 0.7152, 0.0722])
+    y = b.astype(np.float64) @ luma
+    return float(np.mean(np.abs((a.astype(np.float64) - b) @ luma) / (y + 1e-3 * y.mean())))
+
+
+@pytest.mark.slow
+def test_far_tails_put_back_what_the_sharp_levels_cut():
+    """Studio's softboxes are ~1600x its dark room: the 0.1% of the kernel that a sharp level's
+    cut leaves out (kernels.GGX_TAIL) is then most of what the room's texels see. Renormalised
+    over the core, the cut levels are off by several % per texel on average; with the tail put
+    back from the coarse grid (prefilter.FAR_HEIGHT) by < 0.3%, against the uncut kernel."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env, _ = hdri.prepare(bundled("studio.exr"))
+    keep = (1, 2, 3, 4)  # rough 0.05, 0.1, 0.15, 0.2: the cut levels that cost most
+    exact = bake.bake_terms(env, bake.EnvConfig(specular_tail=0.0, specular_keep=keep))
+    far = bake.bake_terms(env, bake.EnvConfig(specular_keep=keep))
+    cut = bake.bake_terms(env, bake.EnvConfig(specular_far_height=0, specular_keep=keep))
+    for i, rough in enumerate(exact.specular_rough):
+        assert _texel_rel(cut.specular[i], exact.specular[i]) > 0.015, rough
+        assert _texel_rel(far.specular[i], exact.specular[i]) < 0.003, rough
+
+
+def test_far_tail_is_the_cut_kernels_complement():
+    x = np.linspace(0.0, 0.5, 200_001, dtype=np.float32)
+    for rough in (0.05, 0.2):
+        alpha = rough**2
+        x_max = kernels.ggx_support(alpha)
+        whole = kernels.ggx(alpha)(x)
+        parts = kernels.ggx(alpha, x_max)(x) + kernels.ggx_far(alpha, x_max)(x)
+        assert np.array_equal(parts, whole)
+        assert np.all(kernels.ggx_far(alpha, x_max)(x)[x <= x_max] == 0.0)
+
+
+def test_far_height_must_be_a_height_of_the_pyramid():
+    img = np.full((64, 128, 3), 0.5, np.float32)
+    with pytest.raises(ValueError, match="far_height"):
+        bake.bake_terms(img, bake.EnvConfig(specular_far_height=3))
+    for height in (0, 16):  # off, and a grid coarser than the default: a constant stays constant
+        b = bake.bake_terms(img, bake.EnvConfig(specular_far_height=height))
+        assert np.allclose(b.specular[1], 0.5, rtol=1e-5)
+
+
 def test_the_levels_above_rough_1_fit_the_rough_1_lobe():
     """At rough 1 (alpha = 1, D = 1 / pi) the single-scatter lobe D G2 / (4 mu_o) is zonal about
     n, and wider than the cosine that the rough-1 level's kernel D (n.l)+ is: from 2 mu / (1 + mu)

@@ -54,6 +54,8 @@ class EnvConfig:
     source_factor: int = prefilter.SOURCE_FACTOR
     #: Kernel weight a sharp specular level may leave out (kernels.ggx_support; 0 = exact).
     specular_tail: float = kernels.GGX_TAIL
+    #: Rows of the coarse grid that puts the cut tail back (prefilter.FAR_HEIGHT; 0 = off).
+    specular_far_height: int = prefilter.FAR_HEIGHT
     multiple_rough: tuple = tuple((i + 1) / 8 for i in range(8))
     multiple_height: int = 32
     #: The M kernel at low roughness is a thin band near the horizon: levels with rough at or
@@ -361,6 +363,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
             bright=src_bright,
             level0=src,
             tail=cfg.specular_tail,
+            far_height=cfg.specular_far_height,
         )
         for (target, i), img in zip(targets, imgs, strict=True):
             target[i] = img

@@ -86,6 +86,21 @@ def ggx(alpha, x_max=0.5):
     return kernel
 
 
+def ggx_far(alpha, x_min):
+    """The far tail of the GGX prefilter kernel that ggx(alpha, x_min) leaves out: ggx(alpha)
+    for x > x_min, 0 up to it (prefilter.prefilter adds it from a coarse grid)."""
+    full = ggx(alpha)
+    cut = np.float32(x_min)
+
+    def kernel(x):
+        t = full(x)
+        t[x <= cut] = 0.0
+        return t
+
+    kernel.x_max = 0.5
+    return kernel
+
+
 @dataclasses.dataclass(frozen=True)
 class Curve:
     """A zonal kernel tabulated along mu: K(t) = lobe(t) t+ with lobe piecewise linear."""

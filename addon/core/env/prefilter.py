@@ -31,9 +31,14 @@ about 2 texels), clamped to [32, MAX_LEVEL_HEIGHT] and to the working height; th
 SOURCE_FACTOR times the output height. A level count other than the default gives uniform
 levels l / (n - 1) (the talk's 9 mips with n = 9).
 
-Sharp levels leave out the kernel's far tail (kernels.ggx_support: at most GGX_TAIL = 0.1% of
-its weight; rough 0.05 keeps 8.8 degrees, 0.1 keeps 29, 0.15 keeps 47), which makes the two
-512-row levels about 3x cheaper; the bright texels always see the whole kernel. Each level is
+Sharp levels sum the kernel's core (kernels.ggx_support: all but GGX_TAIL = 0.1% of its
+weight; rough 0.05 keeps 8.8 degrees, 0.1 keeps 29, 0.15 keeps 47) at full size, which makes
+the two 512-row levels about 3x cheaper, and put the far tail back from a coarse grid of
+FAR_HEIGHT rows (``_with_far_tails``; the bright texels always see the whole kernel). The tail
+is 0.1% of the weight but, under a light 1000x brighter than the dark part of the sky, most of
+what the dark part's texels see: renormalised over the core, studio.exr's levels at rough
+0.05-0.2 were 2-6% off per texel on average, with the far tails 0.07-0.13%
+(tests/test_env_levels.py; docs/environment.md). Each level is
 an exact texel sum (``convolve.zonal_convolve_many``) over an area-averaged source level of
 twice the output height (the pyramid of ``hdri.pyramid``) plus the bright texels as exact
 point lights (``bright.py``), so the cost is about H_out * 2 H_out * 4 H_out
@@ -45,8 +50,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
-from .bright import convolve_split_many
+from . import equirect, kernels
+from .bright import convolve_split_many, point_sums
 from .convolve import zonal_convolve_many
 
 #: Roughness of the default levels (see the module docstring).
@@ -62,6 +67,9 @@ LOBE_TEXELS = 4.9
 MAX_LEVEL_HEIGHT = 512
 #: Source height / output height for each convolution.
 SOURCE_FACTOR = 2
+#: Output height of the grid the cut tails of sharp levels are summed on (_with_far_tails; 0 =
+#: no far tails, the cut kernel renormalised as before).
+FAR_HEIGHT = 64
 
 
 def level_height(rough):
@@ -99,14 +107,71 @@ def plan(working_height, n_levels=LEVELS, heights=HEIGHTS, source_factor=SOURCE_
     return out
 
 
-def prefilter(pyr, levels, progress=None, bright=None, level0=None, tail=kernels.GGX_TAIL):
+def _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, far_height):
+    """Levels of one size whose kernels are cut at x = cuts (kernels.ggx_support), with the cut
+    tails put back: the core as an exact texel sum at full size, the far tail (kernels.ggx_far)
+    as a texel sum over the pyramid's 2 far_height-row level into far_height rows, bilinearly
+    upsampled, and both normalised by their common weight sum (so the level is the whole
+    kernel's average, not the core's). The far tail is smooth (it starts at least 8.8 degrees
+    from the lobe's centre), so its coarse grid costs a small fraction of the core's sum."""
+    far_out = min(int(far_height), out_h)
+    far_src = min(2 * far_out, max(pyr))
+    if far_src not in pyr:
+        raise ValueError(
+            f"far_height must be 0 (off) or a power of two the pyramid holds ({sorted(pyr)}), "
+            f"got {far_height}"
+        )
+    w = 2 * out_h
+    core = zonal_convolve_many(
+        pyr[src_h],
+        out_h,
+        w,
+        [kernels.ggx(a, c) for a, c in zip(alphas, cuts, strict=True)],
+        x_max=max(cuts),
+        normalise=False,
+        return_norm=True,
+    )
+    far_kernels = [kernels.ggx_far(a, c) for a, c in zip(alphas, cuts, strict=True)]
+    far = zonal_convolve_many(
+        pyr[far_src], far_out, 2 * far_out, far_kernels, normalise=False, return_norm=True
+    )
+    points = (
+        point_sums(bright, out_h, w, [kernels.ggx(a) for a in alphas])
+        if (bright is not None and bright.count)
+        else [0.0] * len(alphas)
+    )
+    dirs = equirect.directions(out_h, w)
+    lat_out = equirect.row_latitudes(out_h)
+    lat_far = equirect.row_latitudes(far_out)
+    order = np.argsort(lat_far)
+    out = []
+    for (c_sum, c_norm), (f_sum, f_norm), p, cut in zip(core, far, points, cuts, strict=True):
+        if cut >= 0.5:  # nothing cut: the core is the whole kernel
+            total, norm = c_sum.astype(np.float64) + p, c_norm
+        else:
+            total = c_sum.astype(np.float64) + p + equirect.sample_bilinear(f_sum, dirs)
+            norm = c_norm + np.interp(lat_out, lat_far[order], f_norm[order])
+        out.append((total / norm[:, None, None]).astype(np.float32))
+    return out
+
+
+def prefilter(
+    pyr,
+    levels,
+    progress=None,
+    bright=None,
+    level0=None,
+    tail=kernels.GGX_TAIL,
+    far_height=FAR_HEIGHT,
+):
     """Prefiltered images for a plan; pyr maps height -> area-averaged working image.
 
     With bright (bright.Bright point lights split off the working image), pyr holds the
     residual's pyramid and level0 the unsplit working image (bright.py). tail: the kernel
-    weight a level may leave out of the residual's texel sum (kernels.ggx_support; 0 = none);
-    the point lights always get the whole kernel. Returns a list of (H_l, 2 H_l, 3) float32
-    equirect images.
+    weight a level leaves out of the residual's full-size texel sum (kernels.ggx_support; 0 =
+    none); far_height: the rows of the coarse grid that sums it instead (_with_far_tails; 0 =
+    dropped, the core renormalised); the point lights always get the whole kernel. Returns a
+    list of (H_l, 2 H_l, 3) float32 equirect images.
     """
     images = [None] * len(levels)
     groups = {}  # levels of equal output and source size share one convolution pass
@@ -123,7 +188,9 @@ def prefilter(pyr, levels, progress=None, bright=None, level0=None, tail=kernels
         cuts = [kernels.ggx_support(a, tail) if tail > 0 else 0.5 for a in alphas]
         ks = [kernels.ggx(a, cut) for a, cut in zip(alphas, cuts, strict=True)]
         x_max = max(cuts)
-        if bright is None:
+        if far_height and min(cuts) < 0.5:
+            res = _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, far_height)
+        elif bright is None:
             res = zonal_convolve_many(pyr[src_h], out_h, 2 * out_h, ks, x_max=x_max)
         else:
             full = [kernels.ggx(a) for a in alphas]
