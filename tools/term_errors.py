@@ -10,6 +10,13 @@ each term, and of the whole material with one term replaced by its exact value (
 error comes from). The interpreter is what tests/test_probe_blender.py checks Eevee against, so
 these figures follow docs/accuracy.md's Eevee columns closely (courtyard plastic at rough 0.5,
 before the grazing lobe: 4.34 / 2.21% here, 4.3 / 2.2% in Eevee), in seconds per case.
+
+--lights splits the single scatter (split_model's numpy form of the same terms): the node
+group's, then with every light's model replaced by the exact single scatter of that light's
+excess radiance (probe_reference.single_scatter of lights.LightExtraction.excess, times the
+light's gate), one light at a time and all at once: what the lights' model leaves and what the
+residual's lookups leave. --far-height bakes with EnvConfig.specular_far_height (0: the sharp
+levels' cut tails dropped, as before prefilter's far tails).
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from addon.core import node_images  # noqa: E402
+from addon.core import light_shading, lookup_mix, model, node_images, split_model  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
 from addon.core.env import hdri  # noqa: E402
@@ -60,18 +67,62 @@ def term_images(bake, size, rough, material):
     return out
 
 
+def lights_split(env, bake, config, size, rough, material, fig):
+    """Lines of the --lights split of the single scatter (module docstring)."""
+    normals, rows, cols, _ = pr.probe_pixels(size)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    r, g, _ = (
+        np.broadcast_to(np.asarray(c, np.float64), normals.shape) for c in MATERIALS[material]
+    )
+    nv = np.sum(normals * view, -1)
+    mu = np.clip(nv, 0.0, 1.0)
+    rr = np.full(len(mu), rough)
+    table = lookup_mix.load()["residual"]
+    free = split_model.free_rough_of(bake)
+    arr = light_shading.as_array(bake.lights)
+    gates = lookup_mix.light_gates(
+        table, mu, rr, bake.specular_rough, arr[:, light_shading.FROM_LEVEL], free
+    )
+    _, parts = model.total_albedo(mu, rr, r, g, np.zeros_like(r), variant="improved")
+    m_1, m_g = split_model.fitted_mixtures(
+        bake, normals, 2 * nv[:, None] * normals - view, mu, rr, table, free
+    )
+    lookups = split_model.fresnel_split(m_1, m_g, r, parts["E"][:, None], parts["E_F"])
+    modelled = light_shading.shade(arr, normals, view, rough, r, g, each=True)
+    excess = env_bake.extract_lights(env, config).excess
+    exact = [pr.single_scatter(e, normals, rough, r[0], g[0]) for e in excess]
+    ref = pr.single_scatter(env, normals, rough, r[0], g[0])
+
+    def image(x):
+        return pr._image(x, rows, cols, size)
+
+    node = lookups + np.einsum("pl,lpc->pc", gates, modelled)
+    lines = [f"  single, as the node group: {fig(image(node), image(ref))}"]
+    for j in range(len(exact)):
+        swap = node + gates[:, j, None] * (exact[j] - modelled[j])
+        gate = f"gate mean {gates[:, j].mean():.2f}"
+        lines.append(f"  light {j} exact ({gate}): {fig(image(swap), image(ref))}")
+    every = lookups + sum(gates[:, j, None] * exact[j] for j in range(len(exact)))
+    lines.append(f"  every light exact (the lookups' error): {fig(image(every), image(ref))}")
+    return lines
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hdri", default="courtyard")
     ap.add_argument("--material", default="plastic", choices=sorted(MATERIALS))
     ap.add_argument("--rough", default="0.2,0.5,0.8")
     ap.add_argument("--size", type=int, default=32)
+    ap.add_argument("--lights", action="store_true", help="split the single scatter (docstring)")
+    ap.add_argument("--far-height", type=int, help="EnvConfig.specular_far_height")
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = hdri.prepare(path)[0]
-    bake = env_bake.bake_terms(env, env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS))
+    extra = {} if args.far_height is None else {"specular_far_height": args.far_height}
+    config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS, **extra)
+    bake = env_bake.bake_terms(env, config)
     r, g, rho = MATERIALS[args.material]
 
     def fig(a, b):
@@ -87,6 +138,9 @@ def main():
         cells += [f"{t} {fig(got[t], parts[t])}" for t in got]
         cells += [f"exact {t}: {fig(total - got[t] + parts[t], ref)}" for t in got]
         print(f"{args.hdri} {args.material} rough {rough:g}: " + "; ".join(cells), flush=True)
+        if args.lights:
+            for line in lights_split(env, bake, config, args.size, rough, args.material, fig):
+                print(line, flush=True)
 
 
 if __name__ == "__main__":
