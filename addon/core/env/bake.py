@@ -52,7 +52,8 @@ class EnvConfig:
     specular_levels: int = prefilter.LEVELS
     specular_heights: tuple = prefilter.HEIGHTS
     source_factor: int = prefilter.SOURCE_FACTOR
-    #: Kernel weight a sharp specular level may leave out (kernels.ggx_support; 0 = exact).
+    #: Kernel weight a sharp specular level leaves to the far-tail grid (kernels.ggx_support;
+    #: 0 = the whole kernel at full size).
     specular_tail: float = kernels.GGX_TAIL
     #: Rows of the coarse grid that puts the cut tail back (prefilter.FAR_HEIGHT; 0 = off).
     specular_far_height: int = prefilter.FAR_HEIGHT

@@ -34,9 +34,10 @@ from .. import luts
 VANISHING = 1e-4
 
 
-#: Kernel weight a sharp GGX prefilter level may leave out (ggx_support): the level is then the
-#: renormalised average over the lobe's core, off by at most this fraction of the contrast
-#: between the cut tail and the core (bright texels are exact point lights, bright.py).
+#: Kernel weight a sharp GGX prefilter level leaves out of its full-size texel sum
+#: (ggx_support); prefilter._with_far_tails adds it back from a coarse grid (ggx_far). Dropped and
+#: renormalised over the core, a level was off by up to this fraction of the contrast between
+#: the cut tail and the core (bright texels are exact point lights, bright.py).
 GGX_TAIL = 1e-3
 
 
