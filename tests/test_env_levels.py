@@ -13,6 +13,7 @@ from addon.core import probe_reference as pr
 from addon.core.env import bake, hdri, kernels, prefilter
 from addon.core.env.equirect import sample_bilinear
 from tests.test_env_hdri import bundled
+from tools.level_tails import texel_errors
 
 
 def _rel(a, b):
@@ -79,13 +80,6 @@ def test_baked_levels_match_the_exact_prefiltered_radiance(city):
         assert _rel(b.specular[1 + i], exact_tail.specular[i]) < 1e-3
 
 
-def _texel_rel(a, b):
-    """Mean per-texel relative error of luminance, with the MRE's floor of 1e-3 x the mean."""
-    luma = np.array([0.2126, 0.7152, 0.0722])
-    y = b.astype(np.float64) @ luma
-    return float(np.mean(np.abs((a.astype(np.float64) - b) @ luma) / (y + 1e-3 * y.mean())))
-
-
 @pytest.mark.slow
 def test_far_tails_put_back_what_the_sharp_levels_cut():
     """Studio's softboxes are ~1600x its dark room: the 0.1% of the kernel that a sharp level's
@@ -100,8 +94,8 @@ def test_far_tails_put_back_what_the_sharp_levels_cut():
     far = bake.bake_terms(env, bake.EnvConfig(specular_keep=keep))
     cut = bake.bake_terms(env, bake.EnvConfig(specular_far_height=0, specular_keep=keep))
     for i, rough in enumerate(exact.specular_rough):
-        assert _texel_rel(cut.specular[i], exact.specular[i]) > 0.015, rough
-        assert _texel_rel(far.specular[i], exact.specular[i]) < 0.003, rough
+        assert texel_errors(cut.specular[i], exact.specular[i])[0] > 0.015, rough
+        assert texel_errors(far.specular[i], exact.specular[i])[0] < 0.003, rough
 
 
 def test_far_tail_is_the_cut_kernels_complement():

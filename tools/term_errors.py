@@ -67,8 +67,9 @@ def term_images(bake, size, rough, material):
     return out
 
 
-def lights_split(env, bake, config, size, rough, material, fig):
-    """Lines of the --lights split of the single scatter (module docstring)."""
+def lights_split(env, bake, config, size, rough, material, single, fig):
+    """Lines of the --lights split of the single scatter (module docstring); single: the exact
+    single-scatter image (render_exact's part)."""
     normals, rows, cols, _ = pr.probe_pixels(size)
     view = np.broadcast_to(pr.VIEW, normals.shape)
     r, g, _ = (
@@ -91,19 +92,18 @@ def lights_split(env, bake, config, size, rough, material, fig):
     modelled = light_shading.shade(arr, normals, view, rough, r, g, each=True)
     excess = env_bake.extract_lights(env, config).excess
     exact = [pr.single_scatter(e, normals, rough, r[0], g[0]) for e in excess]
-    ref = pr.single_scatter(env, normals, rough, r[0], g[0])
 
     def image(x):
         return pr._image(x, rows, cols, size)
 
     node = lookups + np.einsum("pl,lpc->pc", gates, modelled)
-    lines = [f"  single, as the node group: {fig(image(node), image(ref))}"]
+    lines = [f"  single, as the node group: {fig(image(node), single)}"]
     for j in range(len(exact)):
         swap = node + gates[:, j, None] * (exact[j] - modelled[j])
         gate = f"gate mean {gates[:, j].mean():.2f}"
-        lines.append(f"  light {j} exact ({gate}): {fig(image(swap), image(ref))}")
+        lines.append(f"  light {j} exact ({gate}): {fig(image(swap), single)}")
     every = lookups + sum(gates[:, j, None] * exact[j] for j in range(len(exact)))
-    lines.append(f"  every light exact (the lookups' error): {fig(image(every), image(ref))}")
+    lines.append(f"  every light exact (the lookups' error): {fig(image(every), single)}")
     return lines
 
 
@@ -139,7 +139,9 @@ def main():
         cells += [f"exact {t}: {fig(total - got[t] + parts[t], ref)}" for t in got]
         print(f"{args.hdri} {args.material} rough {rough:g}: " + "; ".join(cells), flush=True)
         if args.lights:
-            for line in lights_split(env, bake, config, args.size, rough, args.material, fig):
+            for line in lights_split(
+                env, bake, config, args.size, rough, args.material, parts["single"], fig
+            ):
                 print(line, flush=True)
 
 

@@ -107,13 +107,14 @@ def plan(working_height, n_levels=LEVELS, heights=HEIGHTS, source_factor=SOURCE_
     return out
 
 
-def _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, far_height):
-    """Levels of one size whose kernels are cut at x = cuts (kernels.ggx_support), with the cut
-    tails put back: the core as an exact texel sum at full size, the far tail (kernels.ggx_far)
-    as a texel sum over the pyramid's 2 far_height-row level into far_height rows, bilinearly
-    upsampled, and both normalised by their common weight sum (so the level is the whole
-    kernel's average, not the core's). The far tail is smooth (it starts at least 8.8 degrees
-    from the lobe's centre), so its coarse grid costs a small fraction of the core's sum."""
+def _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, cut_kernels, far_height):
+    """Levels of one size whose kernels (cut_kernels: kernels.ggx cut at x = cuts,
+    kernels.ggx_support) get their cut tails back: the core as an exact texel sum at full size,
+    the far tail (kernels.ggx_far) as a texel sum over the pyramid's 2 far_height-row level into
+    far_height rows, bilinearly upsampled, and both normalised by their common weight sum (so
+    the level is the whole kernel's average, not the core's). The far tail is smooth (it starts
+    at least 8.8 degrees from the lobe's centre), so its coarse grid costs a small fraction of
+    the core's sum."""
     far_out = min(int(far_height), out_h)
     far_src = min(2 * far_out, max(pyr))
     if far_src not in pyr:
@@ -126,7 +127,7 @@ def _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, far_height):
         pyr[src_h],
         out_h,
         w,
-        [kernels.ggx(a, c) for a, c in zip(alphas, cuts, strict=True)],
+        cut_kernels,
         x_max=max(cuts),
         normalise=False,
         return_norm=True,
@@ -189,7 +190,7 @@ def prefilter(
         ks = [kernels.ggx(a, cut) for a, cut in zip(alphas, cuts, strict=True)]
         x_max = max(cuts)
         if far_height and min(cuts) < 0.5:
-            res = _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, far_height)
+            res = _with_far_tails(pyr, bright, out_h, src_h, alphas, cuts, ks, far_height)
         elif bright is None:
             res = zonal_convolve_many(pyr[src_h], out_h, 2 * out_h, ks, x_max=x_max)
         else:
