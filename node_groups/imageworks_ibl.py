@@ -56,6 +56,7 @@ def default_layout():
         "specular_rough": list(SPECULAR_ROUGH),
         "specular_sampling": "atlas",
         "specular_atlas": {"width": 1024, "height": 1024},
+        "light_texels": light.TEXELS,
         "multiple": {"width": 64, "height": 32, "levels": 8, "rough0": 0.0, "rough_step": 1 / 7},
         "diffuse": {
             "width": 64,
@@ -358,25 +359,34 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
     return mixed[0], mixed[1], gates
 
 
-def _light_texel_u(j, count, which):
-    """u of texel `which` (0: direction and spread, 1: power and from level) of light j."""
-    return (2 * j + which + 0.5) / (2 * count)
+#: Texels per light in "env:lights" (node_images.lights_image) of a layout that does not say
+#: (layout "light_texels"; bakes before the lights' shape: direction and power only).
+LIGHT_TEXELS_BEFORE = 2
 
 
-def _light_power_texels(g, count):
+def _light_texel_u(j, count, which, per=light.TEXELS):
+    """u of texel `which` (0: direction and spread, 1: power and from level, 2: axis and
+    aspect) of light j, `per` texels per light."""
+    return (per * j + which + 0.5) / (per * count)
+
+
+def _light_power_texels(g, count, per=light.TEXELS):
     """(power, from level) of every light: its power texel (RGB power, alpha = from level), read
     once per light and used both by the gates and by _lights."""
     return [
         g.image(
-            "env:lights", g.combine_xyz(_light_texel_u(j, count, 1), 0.5), label=f"light {j} power"
+            "env:lights",
+            g.combine_xyz(_light_texel_u(j, count, 1, per), 0.5),
+            label=f"light {j} power",
         )
         for j in range(count)
     ]
 
 
-def _lights(g, n, v, nv, rough, r_c, g_c, powers, gates):
-    """Sum of gates[j] x light j through .IW Light ("env:lights": 2 texels per light,
-    node_images.lights_image; powers[j] = light j's power from _light_power_texels)."""
+def _lights(g, n, v, nv, rough, r_c, g_c, powers, gates, per=light.TEXELS):
+    """Sum of gates[j] x light j through .IW Light ("env:lights": `per` texels per light,
+    node_images.lights_image; powers[j] = light j's power from _light_power_texels). A layout
+    of LIGHT_TEXELS_BEFORE texels has no shape texel: its lights are round (Aspect 1)."""
     count = len(powers)
     sub = light.build()
     alpha = g.math("MULTIPLY", rough, rough)
@@ -387,8 +397,18 @@ def _lights(g, n, v, nv, rough, r_c, g_c, powers, gates):
     total = None
     for j, (power, gate) in enumerate(zip(powers, gates, strict=True)):
         ldir, spread = g.image(
-            "env:lights", g.combine_xyz(_light_texel_u(j, count, 0), 0.5), label=f"light {j} dir"
+            "env:lights",
+            g.combine_xyz(_light_texel_u(j, count, 0, per), 0.5),
+            label=f"light {j} dir",
         )
+        shape = {"Axis": (0.0, 0.0, 0.0), "Aspect": 1.0}
+        if per > 2:
+            axis, aspect = g.image(
+                "env:lights",
+                g.combine_xyz(_light_texel_u(j, count, 2, per), 0.5),
+                label=f"light {j} shape",
+            )
+            shape = {"Axis": axis, "Aspect": aspect}
         out = g.group(
             sub,
             label=f"light {j}",
@@ -399,6 +419,7 @@ def _lights(g, n, v, nv, rough, r_c, g_c, powers, gates):
             Direction=ldir,
             Spread=spread,
             Power=g.vmath("SCALE", power, scale=gate, label=f"light {j} gated power"),
+            **shape,
         )["Color"]
         total = out if total is None else g.vmath("ADD", total, out)
     return total
@@ -559,7 +580,8 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
                 raise ValueError(
                     "lookup 'lights' needs a bake with extracted lights (layout 'lights')"
                 )
-            texels = _light_power_texels(g, count)
+            per = int(lay.get("light_texels", LIGHT_TEXELS_BEFORE))
+            texels = _light_power_texels(g, count, per)
         from_levels = [m for _, m in texels]
         prefiltered, grazing, gates = _fitted_pair(
             g, table, mu, rough, n, refl_dir, lay, from_levels
@@ -585,7 +607,7 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
         single = g.vmath("MULTIPLY", prefiltered, e_f)
     if lookup == "lights":
         powers = [p for p, _ in texels]
-        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, powers, gates))
+        single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, powers, gates, per))
 
     uv = g.group(equirect_taps.build_uv(), Direction=n) if set(terms) - {"single"} else None
     multiple = diffuse = None

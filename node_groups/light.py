@@ -2,7 +2,11 @@
 
     L = D(h) G2(n.v, n.l; alpha) F(v.h) / (4 n.v) Phi,  h = normalize(v + l),  n.l > 0,
     D = GGX averaged over the ellipse of the light's half vectors, the light a uniform disc
-    of radius DISC_RADIUS sigma (light_shading's module docstring): with c = l x v,
+    of radius DISC_RADIUS sigma, or the uniform ellipse of its Axis and Aspect (light_shading's
+    module docstring, "Elongated lights": light_ellipse gives the ellipse's semi-axes and
+    orientation, and the sums below run in its frame with the centre's offsets across and
+    along its major axis in place of m_x, m_y, its minor semi-axis in place of b_x, the major in
+    place of b_y; written here for a round light): with c = l x v,
     h_y^2 = (n.c)^2 (n.h)^2 / max(|c|^2 - (n.c)^2, CROSS2_MIN), h_x^2 = 1 - n.h^2 - h_y^2,
     m^2 = h^2 / max(n.h^2, NH2_MIN), b_x = max(DISC_RADIUS sigma / 2, SPREAD_MIN),
     vh = sqrt(max(v.h^2, VH2_MIN)), b_y = b_x / vh,
@@ -31,7 +35,7 @@ from ._spec import Graph
 from .channel import ior_range
 
 NAME = ".IW Light"
-VERSION = 5  # 5: the ellipse model
+VERSION = 6  # 5: the ellipse model; 6: elongated lights (Axis, Aspect)
 #: = addon.core.light_shading.DISC_RADIUS, ELLIPSE_NODES, SPREAD_MIN, SERIES_BELOW, VH2_MIN,
 #: CROSS2_MIN, NH2_MIN, DISC_FLOOR and ggx.MU_MIN, ggx.ALPHA_EVAL_MIN (tests check).
 DISC_RADIUS = math.sqrt(2.0)
@@ -44,6 +48,8 @@ NH2_MIN = 1e-12
 DISC_FLOOR = 1e-30
 MU_MIN = 1e-6
 ALPHA_MIN = 1e-3
+#: = addon.core.light_shading.TEXELS_PER_LIGHT: texels per light in "env:lights".
+TEXELS = 3
 
 
 def smith_lambda(g, mu, alpha2):
@@ -144,7 +150,46 @@ def ellipse_sum(g, mx, my, bx, by, alpha, a2, nodes=ELLIPSE_NODES):
     return total
 
 
-def ellipse_ndf(g, n, v, ldir, nh, vh, alpha, a2, theta):
+def light_ellipse(g, c, ldir, vhc, bx, axis, aspect):
+    """(minor, major semi-axis, cos theta, sin theta) of the light's half-vector ellipse in
+    slope space (light_shading.light_ellipse)."""
+    q = g.math("ADD", aspect, 0.0, clamp=True)
+    q2 = g.math("MULTIPLY", q, q)
+    s1_2 = g.math(
+        "DIVIDE", g.math("MULTIPLY", g.math("MULTIPLY", bx, bx), 2.0), g.math("ADD", q2, 1.0)
+    )
+    s2_2 = g.math("MULTIPLY", q2, s1_2)
+    ex = g.vmath("DOT_PRODUCT", g.vmath("CROSS_PRODUCT", c, ldir), axis)
+    ey = g.vmath("DOT_PRODUCT", c, axis)
+    ex2 = g.math("MULTIPLY", ex, ex)
+    norm2 = g.math("MULTIPLY_ADD", ey, ey, ex2)
+    some = g.math("GREATER_THAN", norm2, CROSS2_MIN)
+    safe = g.math("MAXIMUM", norm2, CROSS2_MIN)
+    cos2 = g.math("MULTIPLY_ADD", some, g.math("SUBTRACT", g.math("DIVIDE", ex2, safe), 1.0), 1.0)
+    sin2 = g.math("SUBTRACT", 1.0, cos2)
+    sc = g.math("MULTIPLY", some, g.math("DIVIDE", g.math("MULTIPLY", ex, ey), safe))
+    diff = g.math("SUBTRACT", s1_2, s2_2)
+    vh2 = g.math("MULTIPLY", vhc, vhc)
+    a = g.math("MULTIPLY_ADD", diff, cos2, s2_2)
+    b = g.math("DIVIDE", g.math("MULTIPLY", diff, sc), vhc)
+    cc = g.math("DIVIDE", g.math("MULTIPLY_ADD", diff, sin2, s2_2), vh2)
+    half = g.math("MULTIPLY", g.math("SUBTRACT", a, cc), 0.5)
+    major2 = g.math(
+        "ADD",
+        g.math("MULTIPLY", g.math("ADD", a, cc), 0.5),
+        g.math("SQRT", g.math("MULTIPLY_ADD", b, b, g.math("MULTIPLY", half, half))),
+    )
+    minor2 = g.math("DIVIDE", g.math("DIVIDE", g.math("MULTIPLY", s1_2, s2_2), vh2), major2)
+    theta = g.math("MULTIPLY", g.math("ARCTAN2", b, half), 0.5)
+    return (
+        g.math("SQRT", minor2),
+        g.math("SQRT", major2),
+        g.math("COSINE", theta),
+        g.math("SINE", theta),
+    )
+
+
+def ellipse_ndf(g, n, v, ldir, h, nh, vh, alpha, a2, theta, axis, aspect):
     """GGX averaged over the ellipse of the light's half vectors (module docstring;
     light_shading.ellipse_ndf)."""
     bx = g.math("MAXIMUM", g.math("MULTIPLY", theta, 0.5 * DISC_RADIUS), SPREAD_MIN)
@@ -159,18 +204,29 @@ def ellipse_ndf(g, n, v, ldir, nh, vh, alpha, a2, theta):
     nh2s = g.math("MAXIMUM", nh2, NH2_MIN)
     mx2 = g.math("DIVIDE", hx2, nh2s)
     my2 = g.math("DIVIDE", hy2, nh2s)
-    mx, my = g.math("SQRT", mx2), g.math("SQRT", my2)
-    on_ellipse = ellipse_sum(g, mx, my, bx, g.math("DIVIDE", bx, vhc), alpha, a2)
-    on_disc = ellipse_sum(g, mx, my, bx, bx, alpha, a2)
-    # (sum_E / sum_disc) vh; 1 where the disc's sum is 0 (light_shading.ellipse_ndf)
+    # signed slopes (light_shading._signed_slopes): x along c x l's image, y along c's
+    sx = g.vmath("DOT_PRODUCT", c, g.vmath("CROSS_PRODUCT", n, h))
+    sx = g.math("MULTIPLY_ADD", g.math("LESS_THAN", sx, 0.0), -2.0, 1.0)
+    sy = g.math("MULTIPLY_ADD", g.math("GREATER_THAN", nc, 0.0), -2.0, 1.0)
+    mx = g.math("MULTIPLY", sx, g.math("SQRT", mx2))
+    my = g.math("MULTIPLY", sy, g.math("SQRT", my2))
+    minor, major, cos_t, sin_t = light_ellipse(g, c, ldir, vhc, bx, axis, aspect)
+    minor = g.math("MAXIMUM", minor, SPREAD_MIN)
+    along = g.math("ABSOLUTE", g.math("MULTIPLY_ADD", cos_t, mx, g.math("MULTIPLY", sin_t, my)))
+    across = g.math(
+        "ABSOLUTE", g.math("SUBTRACT", g.math("MULTIPLY", cos_t, my), g.math("MULTIPLY", sin_t, mx))
+    )
+    on_ellipse = ellipse_sum(g, across, along, minor, major, alpha, a2)
+    on_disc = ellipse_sum(g, across, along, minor, minor, alpha, a2)
+    # (sum_E / sum_disc) minor / major; 1 where the disc's sum is 0 (light_shading.ellipse_ndf)
     some = g.math("GREATER_THAN", on_disc, DISC_FLOOR)
     ratio = g.math(
         "DIVIDE",
-        g.math("MULTIPLY", on_ellipse, vhc),
-        g.math("MAXIMUM", on_disc, DISC_FLOOR),
+        g.math("MULTIPLY", on_ellipse, minor),
+        g.math("MULTIPLY", major, g.math("MAXIMUM", on_disc, DISC_FLOOR)),
     )
     ratio = g.math("MULTIPLY_ADD", some, g.math("SUBTRACT", ratio, 1.0), 1.0)
-    mean = disc_mean(g, g.math("ADD", mx2, my2), g.math("MULTIPLY", bx, bx), a2)
+    mean = disc_mean(g, g.math("ADD", mx2, my2), g.math("MULTIPLY", minor, minor), a2)
     dist = g.math(
         "DIVIDE", g.math("MULTIPLY", mean, ratio), g.math("MULTIPLY", nh2s, nh2s), label="D"
     )
@@ -191,6 +247,20 @@ def build():
         "Spread", "float", "RMS angle of the light's power about Direction (radians)", default=0.0
     )
     power = g.add_input("Power", "color", "RGB power: radiance x solid angle", default=0.0)
+    axis = g.add_input(
+        "Axis",
+        "vector",
+        "Unit major axis of the light's shape, perpendicular to Direction (zero: round)",
+        hide_value=True,
+    )
+    aspect = g.add_input(
+        "Aspect",
+        "float",
+        "Minor over major RMS angle of the light's shape (1: round)",
+        default=1.0,
+        min=0.0,
+        max=1.0,
+    )
     g.add_output("Color", "color", "Reflected radiance of this light")
 
     nl = g.vmath("DOT_PRODUCT", n, ldir)
@@ -199,7 +269,7 @@ def build():
     vh = g.math("ADD", g.vmath("DOT_PRODUCT", v, h), 0.0, clamp=True)
     a = g.math("MAXIMUM", alpha, ALPHA_MIN)
     a2 = g.math("MULTIPLY", a, a)
-    dist = ellipse_ndf(g, n, v, ldir, nh, vh, a, a2, theta)
+    dist = ellipse_ndf(g, n, v, ldir, h, nh, vh, a, a2, theta, axis, aspect)
     lam_i = smith_lambda(g, nl, a2)
     g2 = g.math("DIVIDE", 1.0, g.math("ADD", g.math("ADD", 1.0, lam_o), lam_i), label="G2")
     scale = g.math("DIVIDE", g.math("MULTIPLY", dist, g2), g.math("MULTIPLY", 4.0, nv))

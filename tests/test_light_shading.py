@@ -474,3 +474,66 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
         "wide_ratio": cfg.lights_wide_ratio,
         "compact_ratio": cfg.lights_compact_ratio,
     }
+
+
+def _shape_errors(mu_o, rough, angle_deg, aspect=0.15, rho_deg=4.0):
+    """relL2 of shade against the exact single scatter of a uniform ellipse light (semi-axes
+    rho_deg and aspect x rho_deg, major axis angle_deg from the plane of incidence), with its
+    shape and as the round light of the same spread."""
+    n, v, ref, row = pr.disc_light_case(
+        mu_o, rough, rho_deg=rho_deg, aspect=aspect, angle_deg=angle_deg
+    )
+    round_row = row.copy()
+    round_row[0, light_shading.ASPECT] = 1.0
+    out = []
+    for r in (row, round_row):
+        got = light_shading.shade(r, n, v, rough, np.ones(3), np.ones(3))[:, 0]
+        out.append(np.linalg.norm(got - ref) / np.linalg.norm(ref))
+    return out
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 45.0, 90.0])
+@pytest.mark.parametrize("mu_o", [0.25, 0.5, 0.95])
+def test_an_elongated_light_is_the_lobe_averaged_over_its_ellipse(mu_o, angle_deg):
+    """A strip of 4 x 0.6 degrees (studio.exr's light 3 reads 3.98 x 0.41 degrees RMS) at any
+    angle to the plane of incidence: with its axis and aspect the ellipse model is within 4.5%
+    relL2 of the exact single scatter at rough 0.2 and 0.3 (0.1-4.0%), where the round light of
+    the same spread errs 2.6-51% (tools: light_shading.light_ellipse)."""
+    for rough in (0.2, 0.3):
+        shaped, round_ = _shape_errors(mu_o, rough, angle_deg)
+        assert shaped < 0.045 and shaped < 0.25 * round_, (rough, shaped, round_)
+
+
+def test_a_round_light_is_the_same_whatever_its_axis():
+    n, v, _, row = pr.disc_light_case(0.4, 0.2, rho_deg=3.0)
+    base = light_shading.shade(row, n, v, 0.2, *GOLD)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        turned = row.copy()
+        axis = np.cross(row[0, :3], rng.normal(size=3))
+        turned[0, light_shading.AXIS : light_shading.AXIS + 3] = axis / np.linalg.norm(axis)
+        np.testing.assert_allclose(light_shading.shade(turned, n, v, 0.2, *GOLD), base, rtol=1e-9)
+    old = row[:, : light_shading.FROM_LEVEL + 1]  # a 9-column array: before the lights' shape
+    assert light_shading.as_array(old)[0, light_shading.ASPECT] == 1.0
+    np.testing.assert_allclose(light_shading.shade(old, n, v, 0.2, *GOLD), base, rtol=1e-9)
+
+
+def test_extraction_reads_the_axis_and_aspect_of_an_elongated_region():
+    """A uniform ellipse of 9 x 3 degrees on the sphere: the light's aspect is 1/3 and its axis
+    the ellipse's major axis (lights.light_shape)."""
+    h = 512
+    d = equirect.directions(h, 2 * h)
+    centre = np.array([0.3, -0.5, 0.81])
+    centre /= np.linalg.norm(centre)
+    major = np.cross(centre, [0.2, 0.9, 0.1])
+    major /= np.linalg.norm(major)
+    minor = np.cross(centre, major)
+    a, b = np.radians(9.0), np.radians(3.0)
+    inside = (d @ centre > 0) & (np.square(d @ major / a) + np.square(d @ minor / b) <= 1.0)
+    env = np.repeat(np.where(inside[..., None], 100.0, 0.01), 3, axis=-1).astype(np.float32)
+    (light,) = lights.extract_lights(env, k=10.0, max_lights=4).lights
+    assert light.aspect == pytest.approx(1.0 / 3.0, rel=0.03)
+    assert abs(light.axis @ major) > 0.999 and abs(light.axis @ light.direction) < 1e-9
+    row = light_shading.lights_array([light], 1)[0]
+    assert row[light_shading.ASPECT] == light.aspect
+    np.testing.assert_array_equal(row[light_shading.AXIS : light_shading.AXIS + 3], light.axis)

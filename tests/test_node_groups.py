@@ -405,6 +405,10 @@ def _lit_setup(seed=21, from_level=(0, 3), free_rough=None):
     bake.lights[:, 4:7] = rng.uniform(1.0, 30.0, (2, 3))
     bake.lights[:, 7] = (1e-4, 0.1)
     bake.lights[:, light_shading.FROM_LEVEL] = from_level
+    # the softbox is elongated (aspect 0.3) about an axis perpendicular to its direction
+    axis = np.cross(dirs[1], [0.0, 0.0, 1.0])
+    bake.lights[1, light_shading.AXIS : light_shading.AXIS + 3] = axis / np.linalg.norm(axis)
+    bake.lights[:, light_shading.ASPECT] = (1.0, 0.3)
     if free_rough is not None:
         free_rng = seeded_rng(seed + 1)
         bake.specular_free = [
@@ -456,7 +460,9 @@ def test_light_subgroup_is_the_exact_brdf():
 
     bake, images, layout = _lit_setup(from_level=(0, 0))  # ungated: every gate is 1
     dark = dict(images)
-    dark["env:lights"] = node_images.lights_image(bake.lights * [1, 1, 1, 1, 0, 0, 0, 1, 1])
+    unpowered = np.ones(light_shading.COLUMNS)
+    unpowered[4:7] = 0.0
+    dark["env:lights"] = node_images.lights_image(bake.lights * unpowered)
     graph = imageworks_ibl.build(layout, lookup="lights")
     n, v = random_points(300, seed=4)
     for name in ("gold", "semiconductor", "dielectric"):
@@ -469,11 +475,37 @@ def test_light_subgroup_is_the_exact_brdf():
             np.testing.assert_allclose(lit - unlit, want, atol=2e-6 * scale, rtol=1e-5)
 
 
+def test_a_layout_from_before_the_lights_shape_reads_round_lights():
+    """A bake stored before the lights' shape has 2 texels per light and no "light_texels" in
+    its layout: the group built for it reads those texels and shades round lights, as the core
+    shades their 9-column arrays (light_shading.as_array)."""
+    from addon.core import light_shading
+
+    bake, images, layout = _lit_setup(from_level=(0, 0))
+    old = bake.lights[:, : light_shading.FROM_LEVEL + 1]
+    assert layout.pop("light_texels") == 3
+    cols = [0, 1, 2, 3, 4, 5, 6, light_shading.FROM_LEVEL]
+    texels = old[:, cols].reshape(1, 4, 4).astype(np.float32)  # 2 texels per light
+    images = dict(images, **{"env:lights": texels})
+    unpowered = np.array([[1, 1, 1, 1], [0, 0, 0, 1]] * 2, np.float32)[None]
+    dark = dict(images, **{"env:lights": texels * unpowered})
+    graph = imageworks_ibl.build(layout, lookup="lights")
+    n, v = random_points(200, seed=5)
+    base, refl, tint, _ = MATERIALS["gold"]
+    lit = run_spec(graph, images, n, v, base, refl, tint, 0.3)["Color"]
+    unlit = run_spec(graph, dark, n, v, base, refl, tint, 0.3)["Color"]
+    want = light_shading.shade(old, n, v, 0.3, refl, tint)
+    np.testing.assert_allclose(lit - unlit, want, atol=2e-6 * np.abs(want).max(), rtol=1e-5)
+    shaped = light_shading.shade(bake.lights, n, v, 0.3, refl, tint)
+    assert np.abs(shaped - want).max() > 1e-2 * np.abs(want).max()  # the shape matters here
+
+
 def test_light_constants_agree_with_the_core():
     from addon.core import ggx, light_shading
     from node_groups import light
 
     assert light.DISC_RADIUS == light_shading.DISC_RADIUS
+    assert light.TEXELS == light_shading.TEXELS_PER_LIGHT
     assert light.ELLIPSE_NODES == light_shading.ELLIPSE_NODES
     assert light.SPREAD_MIN == light_shading.SPREAD_MIN
     assert light.SERIES_BELOW == light_shading.SERIES_BELOW

@@ -76,8 +76,28 @@ every level); the levels below keep it. A pixel reads levels through its lookups
 shaded exactly with the gate g_j = the share of the lookups' level weights that fall on levels
 >= m_j (lookup_mix.light_gates): the lights' energy is counted once whatever the roughness.
 
-Layout of the node image "env:lights" (node_images.lights_image): 2 texels per light,
-(l_x, l_y, l_z, sigma) and (Phi_r, Phi_g, Phi_b, m_j); unused lights have Phi = 0.
+Elongated lights (docs/beyond_split_sum.md "Elongated lights"). A region is not always round:
+studio.exr's strip light has RMS angles of 3.98 x 0.41 degrees along and across its major axis
+(env/lights.py step 4b). A light with major axis a (unit, perpendicular to l) and aspect q (the
+ratio of its RMS angles) is taken as the uniform ellipse of those second moments, semi-axes
+s_1 = b_x sqrt(2 / (1 + q^2)) along a and s_2 = q s_1 across (in slope units; b_x = rho / 2 of
+the round light of the same spread, s_1^2 + s_2^2 = 2 b_x^2). In the half vectors' slope
+space (x: the image of the plane of incidence, y: across it, signed: _signed_slopes) the
+light's axis is at angle psi with cos psi = a.(c x l), sin psi = a.c (c normalised), and the map
+diag(1/2, 1/(2 v.h)) turns the light's ellipse into one of quadratic form [[A, B], [B, C]]
+(light_ellipse), whose eigenvectors are its axes. P22 is isotropic, so the ellipse_sum above
+runs in that ellipse's own frame: the centre's offsets across and along its major axis, chords
+along the minor one, nodes along the major one; the mean is the closed form over the disc of
+the minor semi-axis times the quadratures' ratio (area ratio minor / major). A round light (q
+= 1) is exactly the ellipse above whatever a. Against the exact single scatter of a uniform 4
+x 0.6 degree ellipse at rough 0.2 / 0.3, mu_o 0.25-0.95, at 0, 45 and 90 degrees to the plane
+of incidence: 0.1-4.0% relL2, where the round light of the same spread errs 2.6-51%
+(tests/test_light_shading.py); the remaining error is the linear map of the light's offsets.
+
+Layout of the node image "env:lights" (node_images.lights_image): 3 texels per light,
+(l_x, l_y, l_z, sigma), (Phi_r, Phi_g, Phi_b, m_j) and (a_x, a_y, a_z, q); unused lights have
+Phi = 0. A layout without "light_texels" (bakes before the lights' shape) has the first two
+only, and the node group shades its lights round.
 """
 
 from __future__ import annotations
@@ -119,16 +139,21 @@ TAIL_REACH = 0.25
 #: Floor of |c_R| in the representative point (l on the line of R).
 REACH_MIN = 1e-12
 #: Texels per light in the node image.
-TEXELS_PER_LIGHT = 2
+TEXELS_PER_LIGHT = 3
 #: Columns of a lights array: direction (3), spread (rad), RGB power (3), solid angle (sr),
-#: from level m_j (the first specular level the light is taken out of).
-COLUMNS = 9
+#: from level m_j (the first specular level the light is taken out of), major axis (3, unit,
+#: perpendicular to the direction; zeros: round) and aspect (minor / major RMS angle, 1: round).
+COLUMNS = 13
 FROM_LEVEL = 8
+AXIS = 9
+ASPECT = 12
+#: Arrays of earlier bakes: 8 columns (before the schedule), 9 (before the lights' shape).
+OLD_COLUMNS = (8, 9)
 
 
 def lights_array(lights, max_lights, from_level=None):
-    """(max_lights, COLUMNS) float64: direction, spread (rad), RGB power, solid angle and from
-    level (default 0: out of every level) per light."""
+    """(max_lights, COLUMNS) float64: direction, spread (rad), RGB power, solid angle, from
+    level (default 0: out of every level), major axis and aspect per light."""
     out = np.zeros((int(max_lights), COLUMNS))
     for j, light in enumerate(list(lights)[: int(max_lights)]):
         out[j, :3] = light.direction
@@ -136,16 +161,21 @@ def lights_array(lights, max_lights, from_level=None):
         out[j, 4:7] = light.power
         out[j, 7] = light.solid_angle
         out[j, FROM_LEVEL] = 0.0 if from_level is None else float(from_level[j])
+        out[j, AXIS : AXIS + 3] = getattr(light, "axis", np.zeros(3))
+        out[j, ASPECT] = getattr(light, "aspect", 1.0)
     return out
 
 
 def as_array(lights):
     """(L, COLUMNS) float64 from a lights array; 8-column arrays (bakes before the roughness
-    schedule) get from level 0: their lights were out of every level."""
+    schedule) get from level 0: their lights were out of every level; 8- and 9-column arrays
+    (before the lights' shape) get round lights (aspect 1), as they were shaded."""
     arr = np.asarray(lights, np.float64)
     arr = arr.reshape(-1, arr.shape[-1] if arr.ndim == 2 else COLUMNS)
-    if arr.shape[1] == COLUMNS - 1:
-        arr = np.concatenate([arr, np.zeros((arr.shape[0], 1))], axis=1)
+    if arr.shape[1] in OLD_COLUMNS:
+        pad = np.zeros((arr.shape[0], COLUMNS - arr.shape[1]))
+        pad[:, ASPECT - arr.shape[1]] = 1.0
+        arr = np.concatenate([arr, pad], axis=1)
     if arr.shape[1] != COLUMNS:
         raise ValueError(f"a lights array has {COLUMNS} columns, got shape {arr.shape}")
     return arr
@@ -191,7 +221,12 @@ def disc_ndf(n, view, d, nh, vh, alpha, spread, radius=DISC_RADIUS, aspect_fallo
 def shipped_model():
     """The shipped light model and its constants, as luts/lookup_mix.json records the model its
     residual table was fitted with (tools/fit_lookup_mix.py; a test compares them)."""
-    return {"model": MODELS[0], "disc_radius": DISC_RADIUS, "ellipse_nodes": ELLIPSE_NODES}
+    return {
+        "model": MODELS[0],
+        "disc_radius": DISC_RADIUS,
+        "ellipse_nodes": ELLIPSE_NODES,
+        "shape": "axis and aspect",
+    }
 
 
 def chord_integral(x, h, big_a):
@@ -244,23 +279,93 @@ def ellipse_sum(mx, my, bx, by, alpha, nodes=ELLIPSE_NODES):
     return total * a2 / np.pi
 
 
-def ellipse_ndf(n, view, d, nh, vh, alpha, spread, radius=DISC_RADIUS, nodes=ELLIPSE_NODES):
-    """D of a uniform disc light (direction d (3,), RMS angle spread) at the pixels, sr^-1: GGX
-    averaged over the ellipse of the light's half vectors (semi-axes b_x = radius spread / 2 in
-    the plane of incidence, b_x / v.h across; module docstring), the closed-form mean over the
-    disc of radius b_x times the quadratures' ratio of the ellipse to that disc (exact at
-    v.h = 1 and for a point light, whatever the quadrature's own error there)."""
+def _signed_slopes(n, view, d, nh):
+    """(m_x, m_y, |m|^2) of the half vector in slope space, signed, in the frame y = the
+    direction of c = d x v projected on the tangent plane of n, x = y x n (module docstring:
+    an offset of the light along c x d moves m along +x, along c along +y)."""
+    nh2, hx2, hy2 = _slopes(n, view, d, nh)
+    nh2s = np.maximum(nh2, NH2_MIN)
+    c = np.cross(d[None, :], view)
+    nc = np.sum(n * c, -1)
+    h = view + d[None, :]
+    sx = np.where(np.sum(c * np.cross(n, h), -1) >= 0.0, 1.0, -1.0)
+    mx = sx * np.sqrt(hx2 / nh2s)
+    my = np.where(nc > 0.0, -1.0, 1.0) * np.sqrt(hy2 / nh2s)
+    return mx, my, nh2s, c
+
+
+def light_ellipse(c, d, vhc, bx, axis, aspect):
+    """The ellipse of an elliptical light's half vectors in slope space (module docstring,
+    "Elongated lights"): (minor semi-axis, major semi-axis, cos theta, sin theta), theta the
+    major axis's angle from x. bx: the semi-axis of a round light of the same spread
+    (radius spread / 2); the light's own semi-axes are s_1 = bx sqrt(2 / (1 + q^2)) along its
+    axis and s_2 = q s_1 across (q = aspect; s_1^2 + s_2^2 = 2 bx^2: the spread is kept), the
+    axis at angle psi from the plane of incidence (cos psi = axis.(c x d), sin psi = axis.c,
+    normalised). The map of the light's offsets to half-vector slopes, diag(1/2, 1/(2 v.h))
+    (the light's semi-axes already halved in bx), gives the quadratic form
+    [[A, B], [B, C]] = M M^T, A = s_2^2 + (s_1^2 - s_2^2) cos^2 psi,
+    B = (s_1^2 - s_2^2) sin psi cos psi / vh, C = (s_2^2 + (s_1^2 - s_2^2) sin^2 psi) / vh^2;
+    its eigenvalues are the squared semi-axes (the minor one as det / major: det = (s_1 s_2 /
+    vh)^2, no cancellation). A round light (q = 1) is the ellipse (bx, bx / vh) about the plane
+    of incidence whatever its axis."""
+    q = np.clip(aspect, 0.0, 1.0)
+    s1_2 = 2.0 * bx * bx / (1.0 + q * q)
+    s2_2 = q * q * s1_2
+    ex = np.sum(np.cross(c, d[None, :]) * axis[None, :], -1)
+    ey = c @ axis
+    norm2 = ex * ex + ey * ey
+    some = norm2 > CROSS2_MIN
+    cos2 = np.where(some, ex * ex / np.where(some, norm2, 1.0), 1.0)
+    sin2 = 1.0 - cos2
+    sc = np.where(some, ex * ey / np.where(some, norm2, 1.0), 0.0)
+    diff = s1_2 - s2_2
+    a = s2_2 + diff * cos2
+    b = diff * sc / vhc
+    cc = (s2_2 + diff * sin2) / (vhc * vhc)
+    half = 0.5 * (a - cc)
+    major2 = 0.5 * (a + cc) + np.sqrt(half * half + b * b)
+    minor2 = s1_2 * s2_2 / (vhc * vhc) / major2
+    theta = 0.5 * np.arctan2(b, half)
+    return np.sqrt(minor2), np.sqrt(major2), np.cos(theta), np.sin(theta)
+
+
+def ellipse_ndf(
+    n,
+    view,
+    d,
+    nh,
+    vh,
+    alpha,
+    spread,
+    radius=DISC_RADIUS,
+    nodes=ELLIPSE_NODES,
+    axis=None,
+    aspect=1.0,
+):
+    """D of a uniform elliptical light (direction d (3,), RMS angle spread, major axis axis (3,)
+    and aspect; None / 1: a round disc) at the pixels, sr^-1: GGX averaged over the ellipse of
+    the light's half vectors (light_ellipse; a round light's is b_x = radius spread / 2 in the
+    plane of incidence, b_x / v.h across; module docstring), the closed-form mean over the
+    disc of the ellipse's minor semi-axis times the quadratures' ratio of the ellipse to that
+    disc (exact at v.h = 1 for a round light and for a point light, whatever the quadrature's
+    own error there). The chords run along the minor axis, the quadrature nodes along the
+    major one."""
     a2 = np.square(alpha)
     bx = np.maximum(0.5 * radius * spread, SPREAD_MIN)
     vhc = np.sqrt(np.maximum(vh * vh, VH2_MIN))
-    nh2, hx2, hy2 = _slopes(n, view, d, nh)
-    nh2s = np.maximum(nh2, NH2_MIN)
-    mx, my = np.sqrt(hx2 / nh2s), np.sqrt(hy2 / nh2s)
-    on_ellipse = ellipse_sum(mx, my, bx, bx / vhc, alpha, nodes)
-    on_disc = ellipse_sum(mx, my, bx, bx, alpha, nodes)
-    # mean_E / mean_disc = (sum_E / (pi bx by)) / (sum_disc / (pi bx^2)) = (sum_E / sum_disc) vh
-    ratio = np.where(on_disc > DISC_FLOOR, on_ellipse * vhc / np.maximum(on_disc, DISC_FLOOR), 1.0)
-    mean = disc_mean(mx * mx + my * my, bx * bx, a2) * ratio
+    mx, my, nh2s, c = _signed_slopes(n, view, d, nh)
+    axis = np.zeros(3) if axis is None else np.asarray(axis, np.float64)
+    minor, major, cos_t, sin_t = light_ellipse(c, d, vhc, bx, axis, aspect)
+    minor = np.maximum(minor, SPREAD_MIN)
+    along = np.abs(cos_t * mx + sin_t * my)  # the centre's offset along the major axis
+    across = np.abs(cos_t * my - sin_t * mx)
+    on_ellipse = ellipse_sum(across, along, minor, major, alpha, nodes)
+    on_disc = ellipse_sum(across, along, minor, minor, alpha, nodes)
+    # mean_E / mean_disc = (sum_E / (pi minor major)) / (sum_disc / (pi minor^2))
+    ratio = np.where(
+        on_disc > DISC_FLOOR, on_ellipse * minor / (major * np.maximum(on_disc, DISC_FLOOR)), 1.0
+    )
+    mean = disc_mean(mx * mx + my * my, minor * minor, a2) * ratio
     return np.where(nh > 0.0, mean / np.square(nh2s), 0.0)
 
 
@@ -335,6 +440,7 @@ def shade(
     for j, (d, spread, power) in enumerate(
         zip(lights[:, :3], lights[:, 3], lights[:, 4:7], strict=True)
     ):
+        axis, aspect = lights[j, AXIS : AXIS + 3], lights[j, ASPECT]
         if not np.any(power > 0.0):
             continue
         nl = n @ d
@@ -343,7 +449,9 @@ def shade(
         nh = np.sum(n * h, -1)
         vh = np.clip(h @ d, 0.0, 1.0)  # = v.h
         if model == "ellipse":
-            dist = ellipse_ndf(n, v, d, nh, vh, alpha, spread, disc_radius, ellipse_nodes)
+            dist = ellipse_ndf(
+                n, v, d, nh, vh, alpha, spread, disc_radius, ellipse_nodes, axis, aspect
+            )
         elif model == "disc":
             dist = disc_ndf(n, v, d, nh, vh, alpha, spread, disc_radius, aspect_falloff)
         else:

@@ -10,7 +10,7 @@ node_images(bake, lut_dir) -> (images, layout)
                    (2, L) with the light-free copies of a bake with lights (row 1, the top)
     env:spec:<l>   level l alone, for Environment Texture Linear (specular_sampling
                    "environment")
-    env:lights     (1, 2 L) extracted lights (bakes with lights only; lights_image)
+    env:lights     (1, 3 L) extracted lights (bakes with lights only; lights_image)
     env:M          atlas of the M(n; rough) levels, level l in texel rows [l H, (l + 1) H)
     env:Q          Q(n; rough_i, r_k) by colour channel: tile (x = c W, y = i H), RGBA = the r
                    slices k = 0..3 of channel c (q_atlas)
@@ -133,11 +133,14 @@ def specular_atlas(levels, free=None):
 
 
 def lights_image(lights):
-    """(1, 2 L, 4) float32: texel 2j = (direction, spread), 2j + 1 = (RGB power, from level)
-    of light j (light_shading.lights_array rows; the solid angle is not read by the group)."""
+    """(1, 3 L, 4) float32: texel 3j = (direction, spread), 3j + 1 = (RGB power, from level),
+    3j + 2 = (major axis, aspect) of light j (light_shading.lights_array rows; the solid angle
+    is not read by the group)."""
     arr = light_shading.as_array(lights)
-    cols = [0, 1, 2, 3, 4, 5, 6, light_shading.FROM_LEVEL]
-    return arr[:, cols].reshape(1, 2 * arr.shape[0], 4).astype(np.float32)
+    a = light_shading.AXIS
+    cols = [0, 1, 2, 3, 4, 5, 6, light_shading.FROM_LEVEL, a, a + 1, a + 2, light_shading.ASPECT]
+    per = light_shading.TEXELS_PER_LIGHT
+    return arr[:, cols].reshape(1, per * arr.shape[0], 4).astype(np.float32)
 
 
 def env_images(bake, specular_sampling="atlas"):
@@ -188,6 +191,7 @@ def env_images(bake, specular_sampling="atlas"):
     layout["specular_sampling"] = specular_sampling
     lights = getattr(bake, "lights", None)
     layout["lights"] = 0 if lights is None else int(np.asarray(lights).shape[0])
+    layout["light_texels"] = light_shading.TEXELS_PER_LIGHT
     if layout["lights"]:
         images["env:lights"] = lights_image(lights)
     if spec_layout is not None:

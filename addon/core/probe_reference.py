@@ -408,12 +408,15 @@ def metrics(a, b, size=None):
     return float(rel_l2), float(mre)
 
 
-def disc_light_case(mu_o, rough, rho_deg=1.0, k=48, span=2.5):
+def disc_light_case(mu_o, rough, rho_deg=1.0, k=48, span=2.5, aspect=1.0, angle_deg=0.0):
     """A uniform disc light of radiance 1 and radius rho_deg at the mirror direction of a normal
     at mu_o, seen from v = -y: (normals (P, 3), view (P, 3), the exact single scatter (F = 1)
     of the disc at the normals (P,) by a polar grid of k x k directions, its light_shading
-    lights-array row (spread = the RMS angle of the sampled directions, power = solid angle)).
-    The normals are 21 x 21 around that normal, +-span lobe widths (max(alpha, rho / 2))."""
+    lights-array row (spread = the RMS angle of the sampled directions, power = solid angle,
+    axis and aspect of the shape)). The normals are 21 x 21 around that normal, +-span lobe
+    widths (max(alpha, rho / 2)). aspect < 1: a uniform ellipse of semi-axes rho_deg and
+    aspect x rho_deg, its major axis angle_deg from the plane of incidence (the grid mapped
+    onto it, directions by the exponential map at the light's centre)."""
     from . import light_shading
 
     rho = np.radians(rho_deg)
@@ -432,14 +435,17 @@ def disc_light_case(mu_o, rough, rho_deg=1.0, k=48, span=2.5):
     a, b = (q.reshape(-1, 1) for q in np.meshgrid(offs, offs))
     n = n0 + a * t1 + b * t2
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    u1, u2 = frame(l0)
+    u1, u2 = frame(l0)  # u1 lies in the plane of incidence (the xy plane), u2 = +-z across it
+    psi = np.radians(angle_deg)
+    major = np.cos(psi) * u1 + np.sin(psi) * u2
+    minor = np.cross(l0, major)
     r = (np.sqrt((np.arange(k) + 0.5) / k) * rho)[None, :]
     ph = ((np.arange(k) + 0.5) / k * 2.0 * np.pi)[:, None]
-    dirs = (
-        np.cos(r)[..., None] * l0
-        + np.sin(r)[..., None] * (np.cos(ph)[..., None] * u1 + np.sin(ph)[..., None] * u2)
-    ).reshape(-1, 3)
-    omega = 2.0 * np.pi * (1.0 - np.cos(rho))
+    off = (r * np.cos(ph))[..., None] * major + (aspect * r * np.sin(ph))[..., None] * minor
+    size = np.linalg.norm(off, axis=-1, keepdims=True)
+    unit = off / np.maximum(size, 1e-300)
+    dirs = (np.cos(size) * l0 + np.sin(size) * unit).reshape(-1, 3)
+    omega = 2.0 * np.pi * (1.0 - np.cos(rho)) * aspect  # the small ellipse's area, to O(rho^4)
     alpha = rough * rough
     nv = np.maximum(n @ v, ggx.MU_MIN)
     nl = n @ dirs.T  # (P, S)
@@ -450,4 +456,6 @@ def disc_light_case(mu_o, rough, rho_deg=1.0, k=48, span=2.5):
     row = np.zeros((1, light_shading.COLUMNS))
     row[0, :3], row[0, 4:7], row[0, 7] = l0, omega, omega
     row[0, 3] = np.sqrt(np.mean(np.square(np.arccos(np.clip(dirs @ l0, -1.0, 1.0)))))
+    row[0, light_shading.AXIS : light_shading.AXIS + 3] = major
+    row[0, light_shading.ASPECT] = aspect
     return n, np.broadcast_to(v, n.shape), ref, row

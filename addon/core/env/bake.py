@@ -142,7 +142,8 @@ class EnvBake:
     diffuse_rough: list
     diffuse_r: list
     info: dict = dataclasses.field(default_factory=dict)
-    #: (lights_max, 8) extracted lights (light_shading.lights_array) or None (no extraction):
+    #: (lights_max, light_shading.COLUMNS) extracted lights (light_shading.lights_array) or None
+    #: (no extraction):
     #: the specular levels are then the residual's.
     lights: np.ndarray | None = None
     #: Per specular level, a copy with every light taken out, or None where the level has them

@@ -16,6 +16,12 @@ Issue 3 "Light extraction" and BEYOND_SPLIT_SUM.md ("Light extraction plus a fit
        solid_angle Omega = sum dOmega (sr); angular_radius = acos(1 - Omega / (2 pi)), the
                    radius of a disc (spherical cap) of that solid angle
    The strongest ``max_lights`` regions by luminance power are kept (default 4).
+4b. Shape: the second moments of a kept light's luminance power in the plane perpendicular
+   to its direction l, C = sum w p p^T / sum w with p = d - (d.l) l (w as for the spread), give
+   its major axis (C's leading eigenvector) and its aspect sqrt(lambda_min / lambda_max):
+   studio.exr's strip light reads 3.98 x 0.41 degrees RMS, which a round light of the same
+   spread (3.99 degrees) models with 21.9% relL2 of its own single scatter at rough 0.2 and a
+   uniform ellipse of those moments with 2.5% (docs/beyond_split_sum.md, "Elongated lights").
 5. Residual: the kept regions' texels are clamped to luminance T (colour kept); with
    ``clamp="all"`` every texel above T is clamped (the extra regions' excess is then dropped).
    With the default ``clamp="kept"``, residual + lights = image exactly: the energy is conserved.
@@ -60,6 +66,11 @@ class Light:
     #: RMS angle (radians) of the light's luminance power about its direction: spread^2 =
     #: sum w |d - c|^2 / sum w = 2 (1 - |sum w d| / sum w), w = excess luminance x dOmega.
     spread: float = 0.0
+    #: Unit major axis of the power's second moments in the plane perpendicular to direction
+    #: (step 4b of the module docstring); zeros: no orientation (a round light).
+    axis: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    #: RMS angle across the major axis over the RMS angle along it, in (0, 1]; 1: round.
+    aspect: float = 1.0
 
     @property
     def angular_radius(self):
@@ -79,6 +90,8 @@ class Light:
             "n_texels": int(self.n_texels),
             "peak_luminance": float(self.peak_luminance),
             "spread_rad": float(self.spread),
+            "axis": [float(v) for v in self.axis],
+            "aspect": float(self.aspect),
         }
 
 
@@ -209,6 +222,31 @@ def _region_stats(excess, om, d):
     return ex_om.sum(axis=(0, 1)), centroid, float(np.sqrt(2.0 * (1.0 - mean_cos)))
 
 
+def light_shape(excess, om, d, direction):
+    """(axis (3,), aspect) of an excess image (H, W, 3) about the unit ``direction`` (step 4b):
+    axis the major axis of the luminance power's second moments in the plane perpendicular to
+    direction, aspect the ratio of the minor to the major RMS angle (1 and zeros when the moments
+    vanish: a single texel's light is round)."""
+    w = (excess @ LUMA) * om
+    on = w > 0
+    w, dirs = w[on], d[on]
+    l = np.asarray(direction, np.float64)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(l[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = np.cross(helper, l)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(l, t1)
+    p = np.stack([dirs @ t1, dirs @ t2], axis=-1)
+    total = float(w.sum())
+    if total <= 0:
+        return np.zeros(3), 1.0
+    c = np.einsum("n,ni,nj->ij", w, p, p) / total
+    vals, vecs = np.linalg.eigh(c)  # ascending
+    if not vals[1] > 0:
+        return np.zeros(3), 1.0
+    major = vecs[0, 1] * t1 + vecs[1, 1] * t2
+    return major / np.linalg.norm(major), float(np.sqrt(max(vals[0], 0.0) / vals[1]))
+
+
 def _grow(img, lum, mean, om, d, regions, spreads, grow_k, grow_spread):
     """Step 6 of the module docstring: per kept region (boolean masks ``regions``, power spreads
     ``spreads``) the grown mask and its excess over the lower floor (None: not grown)."""
@@ -293,7 +331,7 @@ def extract_lights(
             )
     regions = [labels == r for r in keep]
     per_light = [excess * m[..., None] for m in regions]
-    dirs = equirect.directions(h, w) if grow_k else None
+    dirs = equirect.directions(h, w) if lights else None
     spreads = [li.spread for li in lights]
     grown = _grow(img, lum, mean, om, dirs, regions, spreads, grow_k, grow_spread) if grow_k else []
     for j, got in enumerate(grown):
@@ -309,6 +347,8 @@ def extract_lights(
             peak_luminance=lights[j].peak_luminance,
             spread=spread_j,
         )
+    for j, light in enumerate(lights):
+        light.axis, light.aspect = light_shape(per_light[j], om, dirs, light.direction)
     kept_mask = np.isin(labels, keep)
     residual = img - sum(per_light, np.zeros_like(img))
     if clamp == "all":  # the other regions' excess over T is dropped

@@ -1,0 +1,82 @@
+"""The extracted lights' shapes, and what each light model leaves of the light's own single scatter.
+
+    .venv/bin/python tools/light_shapes.py --hdri studio,forest,courtyard --rough 0.2,0.3
+
+For each HDRI, the lights of rung 5's extraction (env/bake.extract_lights with EnvConfig's
+defaults and bake.DEFAULT_LIGHTS lights): share of the image's luminance energy, spread (RMS
+angle), RMS angles along and across the major axis (env/lights.py step 4b), and at each
+roughness the relL2 (%) over the probe's sphere (docs/accuracy.md's pixels, gold) of
+light_shading.shade for that light alone against the exact single scatter of its excess
+radiance (probe_reference.single_scatter of LightExtraction.excess): "round" with the aspect
+set to 1 (the model before the lights' shape), "shaped" with its axis and aspect (shipped).
+No gates: each light is measured as if it were out of every level.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from addon.core import light_shading  # noqa: E402
+from addon.core import probe_reference as pr  # noqa: E402
+from addon.core.env import bake as env_bake  # noqa: E402
+from addon.core.env import hdri  # noqa: E402
+from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from tools.term_errors import MATERIALS  # noqa: E402
+
+
+def shape_errors(env, light_row, excess, size, rough, material="gold"):
+    """(round, shaped) relL2 of one light's model against its exact single scatter."""
+    r, g, _ = MATERIALS[material]
+    normals, rows, cols, _ = pr.probe_pixels(size)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    exact = pr._image(pr.single_scatter(excess, normals, rough, r, g), rows, cols, size)
+    round_row = np.array(light_row, np.float64).reshape(1, -1)
+    round_row = light_shading.as_array(round_row).copy()
+    shaped_row = round_row.copy()
+    round_row[0, light_shading.ASPECT] = 1.0
+    out = []
+    for row in (round_row, shaped_row):
+        got = light_shading.shade(row, normals, view, rough, r, g)
+        out.append(pr.metrics(pr._image(got, rows, cols, size), exact)[0])
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hdri", default="studio,forest,courtyard")
+    ap.add_argument("--rough", default="0.2,0.3")
+    ap.add_argument("--size", type=int, default=32)
+    args = ap.parse_args()
+    roughs = [float(x) for x in args.rough.split(",")]
+    config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
+    for name in args.hdri.split(","):
+        path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = hdri.prepare(path)[0]
+        ext = env_bake.extract_lights(env, config)
+        arr = light_shading.lights_array(ext.lights, len(ext.lights))
+        for j, light in enumerate(ext.lights):
+            along = light.spread / np.sqrt(1.0 + light.aspect**2)
+            cells = []
+            for rough in roughs:
+                rnd, shaped = shape_errors(env, arr[j], ext.excess[j], args.size, rough)
+                cells.append(f"rough {rough:g}: round {100 * rnd:.1f}, shaped {100 * shaped:.1f}")
+            print(
+                f"{name} light {j}: energy {light.luminance_power / ext.total_energy:.3f}, "
+                f"spread {np.degrees(light.spread):.2f} deg, RMS {np.degrees(along):.2f} x "
+                f"{np.degrees(light.aspect * along):.2f} deg; " + "; ".join(cells),
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
