@@ -153,17 +153,18 @@ def ellipse_sum(g, mx, my, bx, by, alpha, a2, nodes=ELLIPSE_NODES):
 def light_ellipse(g, c, ldir, vhc, bx, axis, aspect):
     """(minor, major semi-axis, cos theta, sin theta) of the light's half-vector ellipse in
     slope space (light_shading.light_ellipse)."""
+    ex = g.vmath("DOT_PRODUCT", g.vmath("CROSS_PRODUCT", c, ldir), axis)
+    ey = g.vmath("DOT_PRODUCT", c, axis)
+    ex2 = g.math("MULTIPLY", ex, ex)
+    norm2 = g.math("MULTIPLY_ADD", ey, ey, ex2)
+    some = g.math("GREATER_THAN", norm2, CROSS2_MIN)  # no axis or no plane of incidence: round
     q = g.math("ADD", aspect, 0.0, clamp=True)
+    q = g.math("MULTIPLY_ADD", some, g.math("SUBTRACT", q, 1.0), 1.0)
     q2 = g.math("MULTIPLY", q, q)
     s1_2 = g.math(
         "DIVIDE", g.math("MULTIPLY", g.math("MULTIPLY", bx, bx), 2.0), g.math("ADD", q2, 1.0)
     )
     s2_2 = g.math("MULTIPLY", q2, s1_2)
-    ex = g.vmath("DOT_PRODUCT", g.vmath("CROSS_PRODUCT", c, ldir), axis)
-    ey = g.vmath("DOT_PRODUCT", c, axis)
-    ex2 = g.math("MULTIPLY", ex, ex)
-    norm2 = g.math("MULTIPLY_ADD", ey, ey, ex2)
-    some = g.math("GREATER_THAN", norm2, CROSS2_MIN)
     safe = g.math("MAXIMUM", norm2, CROSS2_MIN)
     cos2 = g.math("MULTIPLY_ADD", some, g.math("SUBTRACT", g.math("DIVIDE", ex2, safe), 1.0), 1.0)
     sin2 = g.math("SUBTRACT", 1.0, cos2)

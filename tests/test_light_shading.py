@@ -513,6 +513,10 @@ def test_a_round_light_is_the_same_whatever_its_axis():
         axis = np.cross(row[0, :3], rng.normal(size=3))
         turned[0, light_shading.AXIS : light_shading.AXIS + 3] = axis / np.linalg.norm(axis)
         np.testing.assert_allclose(light_shading.shade(turned, n, v, 0.2, *GOLD), base, rtol=1e-9)
+    no_axis = row.copy()  # no axis (zeros): round whatever the aspect
+    no_axis[0, light_shading.ASPECT] = 0.2
+    no_axis[0, light_shading.AXIS : light_shading.AXIS + 3] = 0.0
+    np.testing.assert_allclose(light_shading.shade(no_axis, n, v, 0.2, *GOLD), base, rtol=1e-9)
     old = row[:, : light_shading.FROM_LEVEL + 1]  # a 9-column array: before the lights' shape
     assert light_shading.as_array(old)[0, light_shading.ASPECT] == 1.0
     np.testing.assert_allclose(light_shading.shade(old, n, v, 0.2, *GOLD), base, rtol=1e-9)

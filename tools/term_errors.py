@@ -15,13 +15,19 @@ before the grazing lobe: 4.34 / 2.21% here, 4.3 / 2.2% in Eevee), in seconds per
 group's, then with every light's model replaced by the exact single scatter of that light's
 excess radiance (probe_reference.single_scatter of lights.LightExtraction.excess, times the
 light's gate), one light at a time and all at once: what the lights' model leaves and what the
-residual's lookups leave. --far-height bakes with EnvConfig.specular_far_height (0: the sharp
-levels' cut tails dropped, as before prefilter's far tails).
+residual's lookups leave; then that error split in two: the exact residual plus the lookups'
+share of the lights the schedule keeps in the sharp levels plus the gated exact lights (what the
+schedule leaves), and the lookups of a bake of the residual alone plus every light exact and
+ungated (what the residual's lookups leave when no light stays in any level; the table is
+still the one fitted with the schedule). --far-height bakes with
+EnvConfig.specular_far_height (0: the sharp levels' cut tails dropped, as before prefilter's far
+tails).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import warnings
@@ -90,7 +96,8 @@ def lights_split(env, bake, config, size, rough, material, single, fig):
     )
     lookups = split_model.fresnel_split(m_1, m_g, r, parts["E"][:, None], parts["E_F"])
     modelled = light_shading.shade(arr, normals, view, rough, r, g, each=True)
-    excess = env_bake.extract_lights(env, config).excess
+    ext = env_bake.extract_lights(env, config)
+    excess = ext.excess
     exact = [pr.single_scatter(e, normals, rough, r[0], g[0]) for e in excess]
 
     def image(x):
@@ -104,6 +111,23 @@ def lights_split(env, bake, config, size, rough, material, single, fig):
         lines.append(f"  light {j} exact ({gate}): {fig(image(swap), single)}")
     every = lookups + sum(gates[:, j, None] * exact[j] for j in range(len(exact)))
     lines.append(f"  every light exact (the lookups' error): {fig(image(every), single)}")
+    # the residual's own lookups: a bake of the residual alone (no light in any level)
+    alone = env_bake.bake_terms(ext.residual, dataclasses.replace(config, lights_max=0))
+    a_1, a_g = split_model.fitted_mixtures(
+        alone, normals, 2 * nv[:, None] * normals - view, mu, rr, table, None
+    )
+    residual_lookups = split_model.fresnel_split(a_1, a_g, r, parts["E"][:, None], parts["E_F"])
+    exact_residual = pr.single_scatter(ext.residual, normals, rough, r[0], g[0])
+    kept = lookups - residual_lookups  # the lookups' share of the lights the schedule kept
+    gated = sum(gates[:, j, None] * exact[j] for j in range(len(exact)))
+    lines.append(
+        "  the residual exact, every light exact, the kept lights through the lookups "
+        f"(the schedule's error): {fig(image(exact_residual + kept + gated), single)}"
+    )
+    lines.append(
+        "  no light in any level, every light exact (the residual's lookups' error): "
+        f"{fig(image(residual_lookups + sum(exact)), single)}"
+    )
     return lines
 
 

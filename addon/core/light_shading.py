@@ -307,14 +307,14 @@ def light_ellipse(c, d, vhc, bx, axis, aspect):
     B = (s_1^2 - s_2^2) sin psi cos psi / vh, C = (s_2^2 + (s_1^2 - s_2^2) sin^2 psi) / vh^2;
     its eigenvalues are the squared semi-axes (the minor one as det / major: det = (s_1 s_2 /
     vh)^2, no cancellation). A round light (q = 1) is the ellipse (bx, bx / vh) about the plane
-    of incidence whatever its axis."""
-    q = np.clip(aspect, 0.0, 1.0)
-    s1_2 = 2.0 * bx * bx / (1.0 + q * q)
-    s2_2 = q * q * s1_2
+    of incidence whatever its axis, and so is a light without an axis (zeros) whatever its q."""
     ex = np.sum(np.cross(c, d[None, :]) * axis[None, :], -1)
     ey = c @ axis
     norm2 = ex * ex + ey * ey
-    some = norm2 > CROSS2_MIN
+    some = norm2 > CROSS2_MIN  # no axis (zeros), or no plane of incidence (l = +-v): round
+    q = np.where(some, np.clip(aspect, 0.0, 1.0), 1.0)
+    s1_2 = 2.0 * bx * bx / (1.0 + q * q)
+    s2_2 = q * q * s1_2
     cos2 = np.where(some, ex * ex / np.where(some, norm2, 1.0), 1.0)
     sin2 = 1.0 - cos2
     sc = np.where(some, ex * ey / np.where(some, norm2, 1.0), 0.0)
