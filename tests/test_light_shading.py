@@ -498,7 +498,8 @@ def test_an_elongated_light_is_the_lobe_averaged_over_its_ellipse(mu_o, angle_de
     """A strip of 4 x 0.6 degrees (studio.exr's light 3 reads 3.98 x 0.41 degrees RMS) at any
     angle to the plane of incidence: with its axis and aspect the ellipse model is within 4.5%
     relL2 of the exact single scatter at rough 0.2 and 0.3 (0.1-4.0%), where the round light of
-    the same spread errs 2.6-51% (tools: light_shading.light_ellipse)."""
+    the same spread errs 2.6-51% (light_shading.light_ellipse; docs/beyond_split_sum.md
+    "Elongated lights")."""
     for rough in (0.2, 0.3):
         shaped, round_ = _shape_errors(mu_o, rough, angle_deg)
         assert shaped < 0.045 and shaped < 0.25 * round_, (rough, shaped, round_)

@@ -77,7 +77,7 @@ shaded exactly with the gate g_j = the share of the lookups' level weights that 
 >= m_j (lookup_mix.light_gates): the lights' energy is counted once whatever the roughness.
 
 Elongated lights (docs/beyond_split_sum.md "Elongated lights"). A region is not always round:
-studio.exr's strip light has RMS angles of 3.98 x 0.41 degrees along and across its major axis
+studio.exr's strip light has RMS angles of 3.97 x 0.41 degrees along and across its major axis
 (env/lights.py step 4b). A light with major axis a (unit, perpendicular to l) and aspect q (the
 ratio of its RMS angles) is taken as the uniform ellipse of those second moments, semi-axes
 s_1 = b_x sqrt(2 / (1 + q^2)) along a and s_2 = q s_1 across (in slope units; b_x = rho / 2 of

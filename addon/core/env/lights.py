@@ -19,9 +19,10 @@ Issue 3 "Light extraction" and BEYOND_SPLIT_SUM.md ("Light extraction plus a fit
 4b. Shape: the second moments of a kept light's luminance power in the plane perpendicular
    to its direction l, C = sum w p p^T / sum w with p = d - (d.l) l (w as for the spread), give
    its major axis (C's leading eigenvector) and its aspect sqrt(lambda_min / lambda_max):
-   studio.exr's strip light reads 3.98 x 0.41 degrees RMS, which a round light of the same
-   spread (3.99 degrees) models with 21.9% relL2 of its own single scatter at rough 0.2 and a
-   uniform ellipse of those moments with 2.5% (docs/beyond_split_sum.md, "Elongated lights").
+   studio.exr's strip light reads 3.97 x 0.41 degrees RMS, which the round light of the same
+   spread (3.99 degrees) shades with 22.0% relL2 of its own single scatter at rough 0.2 and the
+   ellipse of these moments with 1.0% (tools/light_shapes.py; docs/beyond_split_sum.md,
+   "Elongated lights").
 5. Residual: the kept regions' texels are clamped to luminance T (colour kept); with
    ``clamp="all"`` every texel above T is clamped (the extra regions' excess is then dropped).
    With the default ``clamp="kept"``, residual + lights = image exactly: the energy is conserved.
