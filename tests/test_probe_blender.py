@@ -142,7 +142,8 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
 
 
 def lit_bake(free=False):
-    """The smooth stand-in plus two extracted lights (light_shading.lights_array rows): rung 5.
+    """The smooth stand-in plus two extracted lights (light_shading.lights_array rows), the second
+    elongated: rung 5.
     free: also light-free copies of levels 1-3 (other smooth maps), which the table rows from
     rough 0.4 on read with every gate open (PARAMS' 0.37 blends row 0.3, as scheduled, and row
     0.4, light-free)."""
@@ -157,6 +158,10 @@ def lit_bake(free=False):
     b.lights[:, 3] = (0.02, 0.15)  # spread (rad)
     b.lights[:, 4:7] = ((5.0, 4.0, 3.0), (1.0, 2.0, 0.5))
     b.lights[:, 7] = (1e-3, 0.07)
+    # the sun is round (no axis); the softbox is elongated (aspect 0.4, the .IW Light shape path)
+    axis = np.cross(b.lights[1, :3], [0.0, 0.0, 1.0])
+    b.lights[1, light_shading.AXIS : light_shading.AXIS + 3] = axis / np.linalg.norm(axis)
+    b.lights[:, light_shading.ASPECT] = (1.0, 0.4)
     if free:
         b.specular_free = [None] * len(b.specular)
         for i in (1, 2, 3):
@@ -188,13 +193,15 @@ def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
     print(engine, lookup, "max rel", rel.max(), "mean rel", rel.mean())
     if engine == "cycles" and lookup == "lights":
         # The lights' highlights are steeper than the smooth maps, so Cycles' pixel jitter
-        # inside the 0.01 px filter moves them more: measured max 6.9e-4 (mean 5e-5).
+        # inside the 0.01 px filter moves them more: measured max 6.9e-4 (mean 5e-5); 8.9e-4
+        # (mean 5.6e-5) since the softbox is elongated (aspect 0.4).
         rtol = CYCLES_LIGHTS_RTOL
     if engine == "eevee" and lookup == "lights":
         # ... and Eevee's interpolated normals (NORMAL_ERR): per pixel, film and maths plus
         # the highlight's slope times the normal's error. Measured max 1.08e-3 (slope 9.1 at
         # that pixel), mean 3.8e-4; at 1fab40e, with the table fitted before the anisotropic
-        # widening, 1.29e-3, over the flat 1.2e-3.
+        # widening, 1.29e-3, over the flat 1.2e-3. With the softbox elongated (aspect 0.4):
+        # max 1.15e-3 (slope 7.5 at that pixel), mean 3.8e-4.
         slope = normal_slope(arrays, graph, core)
         worst = rel.max(-1).argmax()
         print("slope per rad: worst pixel", slope[worst], "median", np.median(slope))
