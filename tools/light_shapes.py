@@ -32,15 +32,15 @@ from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 from tools.term_errors import MATERIALS  # noqa: E402
 
 
-def shape_errors(env, light_row, excess, size, rough, material="gold"):
-    """(round, shaped) relL2 of one light's model against its exact single scatter."""
+def shape_errors(light_row, excess, size, rough, material="gold"):
+    """(round, shaped) relL2 of one light's model (a lights-array row) against the exact single
+    scatter of its excess radiance (H, W, 3)."""
     r, g, _ = MATERIALS[material]
     normals, rows, cols, _ = pr.probe_pixels(size)
     view = np.broadcast_to(pr.VIEW, normals.shape)
     exact = pr._image(pr.single_scatter(excess, normals, rough, r, g), rows, cols, size)
-    round_row = np.array(light_row, np.float64).reshape(1, -1)
-    round_row = light_shading.as_array(round_row).copy()
-    shaped_row = round_row.copy()
+    shaped_row = light_shading.as_array(light_row)
+    round_row = shaped_row.copy()
     round_row[0, light_shading.ASPECT] = 1.0
     out = []
     for row in (round_row, shaped_row):
@@ -68,7 +68,7 @@ def main():
             along = light.spread / np.sqrt(1.0 + light.aspect**2)
             cells = []
             for rough in roughs:
-                rnd, shaped = shape_errors(env, arr[j], ext.excess[j], args.size, rough)
+                rnd, shaped = shape_errors(arr[j], ext.excess[j], args.size, rough)
                 cells.append(f"rough {rough:g}: round {100 * rnd:.1f}, shaped {100 * shaped:.1f}")
             print(
                 f"{name} light {j}: energy {light.luminance_power / ext.total_energy:.3f}, "

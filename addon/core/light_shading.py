@@ -161,8 +161,8 @@ def lights_array(lights, max_lights, from_level=None):
         out[j, 4:7] = light.power
         out[j, 7] = light.solid_angle
         out[j, FROM_LEVEL] = 0.0 if from_level is None else float(from_level[j])
-        out[j, AXIS : AXIS + 3] = getattr(light, "axis", np.zeros(3))
-        out[j, ASPECT] = getattr(light, "aspect", 1.0)
+        out[j, AXIS : AXIS + 3] = light.axis
+        out[j, ASPECT] = light.aspect
     return out
 
 
@@ -280,9 +280,9 @@ def ellipse_sum(mx, my, bx, by, alpha, nodes=ELLIPSE_NODES):
 
 
 def _signed_slopes(n, view, d, nh):
-    """(m_x, m_y, |m|^2) of the half vector in slope space, signed, in the frame y = the
-    direction of c = d x v projected on the tangent plane of n, x = y x n (module docstring:
-    an offset of the light along c x d moves m along +x, along c along +y)."""
+    """(m_x, m_y, max(n.h^2, NH2_MIN), c = d x v): the half vector's slopes, signed, in the frame
+    y = the direction of c projected on the tangent plane of n, x = y x n (module docstring: an
+    offset of the light along c x d moves m along +x, along c along +y)."""
     nh2, hx2, hy2 = _slopes(n, view, d, nh)
     nh2s = np.maximum(nh2, NH2_MIN)
     c = np.cross(d[None, :], view)
