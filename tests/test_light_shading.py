@@ -476,32 +476,18 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
     }
 
 
-def _shape_errors(mu_o, rough, angle_deg, aspect=0.15, rho_deg=4.0):
-    """relL2 of shade against the exact single scatter of a uniform ellipse light (semi-axes
-    rho_deg and aspect x rho_deg, major axis angle_deg from the plane of incidence), with its
-    shape and as the round light of the same spread."""
-    n, v, ref, row = pr.disc_light_case(
-        mu_o, rough, rho_deg=rho_deg, aspect=aspect, angle_deg=angle_deg
-    )
-    round_row = row.copy()
-    round_row[0, light_shading.ASPECT] = 1.0
-    out = []
-    for r in (row, round_row):
-        got = light_shading.shade(r, n, v, rough, np.ones(3), np.ones(3))[:, 0]
-        out.append(np.linalg.norm(got - ref) / np.linalg.norm(ref))
-    return out
-
-
 @pytest.mark.parametrize("angle_deg", [0.0, 45.0, 90.0])
 @pytest.mark.parametrize("mu_o", [0.25, 0.5, 0.95])
 def test_an_elongated_light_is_the_lobe_averaged_over_its_ellipse(mu_o, angle_deg):
     """A strip of 4 x 0.6 degrees (studio.exr's light 3 reads 3.98 x 0.41 degrees RMS) at any
     angle to the plane of incidence: with its axis and aspect the ellipse model is within 4.5%
     relL2 of the exact single scatter at rough 0.2 and 0.3 (0.1-4.0%), where the round light of
-    the same spread errs 2.6-51% (light_shading.light_ellipse; docs/beyond_split_sum.md
-    "Elongated lights")."""
+    the same spread errs 2.6-51% (light_shading.light_ellipse; `tools/light_shapes.py --strip`
+    prints every figure; docs/beyond_split_sum.md "Elongated lights")."""
+    from tools.light_shapes import strip_errors
+
     for rough in (0.2, 0.3):
-        shaped, round_ = _shape_errors(mu_o, rough, angle_deg)
+        shaped, round_ = strip_errors(mu_o, rough, angle_deg)
         assert shaped < 0.045 and shaped < 0.25 * round_, (rough, shaped, round_)
 
 

@@ -10,6 +10,13 @@ light_shading.shade for that light alone against the exact single scatter of its
 radiance (probe_reference.single_scatter of LightExtraction.excess): "round" with the aspect
 set to 1 (the model before the lights' shape), "shaped" with its axis and aspect (shipped).
 No gates: each light is measured as if it were out of every level.
+
+    .venv/bin/python tools/light_shapes.py --strip
+
+prints instead the model against a synthetic light: a uniform ellipse of 4 x 0.6 degrees
+(semi-axes) at the mirror direction (probe_reference.disc_light_case with aspect and angle),
+relL2 (%) shaped and round at rough 0.1 / 0.2 / 0.3, mu_o 0.25 / 0.5 / 0.95, its axis at 0 / 45
+/ 90 degrees to the plane of incidence, the shaped model with 4 (shipped), 8 and 16 nodes.
 """
 
 from __future__ import annotations
@@ -49,12 +56,45 @@ def shape_errors(light_row, excess, size, rough, material="gold"):
     return out
 
 
+def strip_errors(mu_o, rough, angle_deg, nodes=light_shading.ELLIPSE_NODES):
+    """(shaped, round) relL2 of shade against the exact single scatter of the 4 x 0.6 degree
+    uniform ellipse (F = 1)."""
+    n, v, ref, row = pr.disc_light_case(mu_o, rough, rho_deg=4.0, aspect=0.15, angle_deg=angle_deg)
+    round_row = row.copy()
+    round_row[0, light_shading.ASPECT] = 1.0
+    out = []
+    for r in (row, round_row):
+        got = light_shading.shade(r, n, v, rough, np.ones(3), np.ones(3), ellipse_nodes=nodes)
+        out.append(np.linalg.norm(got[:, 0] - ref) / np.linalg.norm(ref))
+    return out
+
+
+def print_strip():
+    for rough in (0.1, 0.2, 0.3):
+        for mu_o in (0.25, 0.5, 0.95):
+            for angle in (0.0, 45.0, 90.0):
+                cells = []
+                for nodes in (light_shading.ELLIPSE_NODES, 8, 16):
+                    shaped, rnd = strip_errors(mu_o, rough, angle, nodes)
+                    cells.append(f"shaped ({nodes} nodes) {100 * shaped:.2f}")
+                print(
+                    f"rough {rough:g}, mu_o {mu_o:g}, axis {angle:g} deg: "
+                    + ", ".join(cells)
+                    + f", round {100 * rnd:.2f}",
+                    flush=True,
+                )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hdri", default="studio,forest,courtyard")
     ap.add_argument("--rough", default="0.2,0.3")
     ap.add_argument("--size", type=int, default=32)
+    ap.add_argument("--strip", action="store_true", help="the synthetic strip (docstring)")
     args = ap.parse_args()
+    if args.strip:
+        print_strip()
+        return
     roughs = [float(x) for x in args.rough.split(",")]
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
     for name in args.hdri.split(","):

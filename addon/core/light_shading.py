@@ -92,7 +92,8 @@ the minor semi-axis times the quadratures' ratio (area ratio minor / major). A r
 = 1) is exactly the ellipse above whatever a. Against the exact single scatter of a uniform 4
 x 0.6 degree ellipse at rough 0.2 / 0.3, mu_o 0.25-0.95, at 0, 45 and 90 degrees to the plane
 of incidence: 0.1-4.0% relL2, where the round light of the same spread errs 2.6-51%
-(tests/test_light_shading.py); the remaining error is the linear map of the light's offsets.
+(tools/light_shapes.py --strip; tests/test_light_shading.py checks the bounds); the remaining
+error is the linear map of the light's offsets.
 
 Layout of the node image "env:lights" (node_images.lights_image): 3 texels per light,
 (l_x, l_y, l_z, sigma), (Phi_r, Phi_g, Phi_b, m_j) and (a_x, a_y, a_z, q); unused lights have
