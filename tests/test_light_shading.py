@@ -473,6 +473,7 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
         "wide_deg": cfg.lights_wide_deg,
         "wide_ratio": cfg.lights_wide_ratio,
         "compact_ratio": cfg.lights_compact_ratio,
+        "schedule_size": bake.SCHEDULE_SIZE,
     }
 
 
@@ -528,3 +529,32 @@ def test_extraction_reads_the_axis_and_aspect_of_an_elongated_region():
     row = light_shading.lights_array([light], 1)[0]
     assert row[light_shading.ASPECT] == light.aspect
     np.testing.assert_array_equal(row[light_shading.AXIS : light_shading.AXIS + 3], light.axis)
+    # its area spread is the spread of the disc of its area, sqrt(a b / 2), not its RMS angle
+    assert light.area_spread == pytest.approx(np.sqrt(a * b / 2.0), rel=0.03)
+    assert light.spread == pytest.approx(np.hypot(a, b) / 2.0, rel=0.03)
+
+
+def test_an_elongated_light_is_scheduled_by_its_area():
+    """The bake's schedule compares the lobe with a light's area spread (lights.Light): a strip
+    of 4 x 0.4 degrees RMS leaves the shipped levels where the round light of its area (1.79
+    degrees) does, from rough 0.15, not from 0.2 as the round light of its 4.02-degree spread;
+    a round light's area spread is its spread."""
+    cfg = bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS)
+    rough = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]
+    along, across = np.radians(4.0), np.radians(0.4)
+    strip = lights.Light(
+        direction=np.array([0.0, 0.0, 1.0]),
+        solid_angle=1e-3,
+        power=np.ones(3),
+        n_texels=100,
+        peak_luminance=1.0,
+        spread=float(np.hypot(along, across)),
+        axis=np.array([1.0, 0.0, 0.0]),
+        aspect=0.1,
+    )
+    disc = dataclasses.replace(strip, spread=float(np.sqrt(2.0 * along * across)), aspect=1.0)
+    assert strip.area_spread == pytest.approx(disc.spread, rel=1e-12)
+    assert disc.area_spread == disc.spread
+    got = bake.light_from_levels([li.area_spread for li in (strip, disc)], rough, cfg)
+    by_spread = bake.light_from_levels([strip.spread], rough, cfg)
+    assert got == [3, 3] and by_spread == [4]

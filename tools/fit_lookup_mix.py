@@ -587,7 +587,8 @@ def main():
         "lights": {
             key: getattr(lights_config(), f"lights_{key}")
             for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
-        },
+        }
+        | {"schedule_size": env_bake.SCHEDULE_SIZE},
         "light_model": light_shading.shipped_model(),
         "k": args.k,
         "beam": args.beam,

@@ -33,6 +33,10 @@ from . import lights as lights_mod
 #: beyond_split_sum.md). Rung 5 renders with OSL in Cycles (compat.OSL_LOOKUPS), whose SVM
 #: stack 4 lights overflowed already before the gates.
 DEFAULT_LIGHTS = 4
+#: The Light attribute that the schedule compares the lobe with (light_from_levels): its area
+#: spread (lights.Light.area_spread). luts/lookup_mix.json records the one its residual table
+#: was fitted with, and a test compares them.
+SCHEDULE_SIZE = "area_spread"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
 GENERATOR_VERSION = 2
@@ -80,10 +84,13 @@ class EnvConfig:
     #: 2.15 / 0.40 / 0.11% with 1 degree, 5.61 / 0.92 / 0.17% without a limit, with the
     #: anisotropic widening and the tail cap; docs/beyond_split_sum.md).
     lights_max_spread_deg: float = 1.0
-    #: Roughness schedule for wider regions (light_shading): a region of spread sigma up to
+    #: Roughness schedule for wider regions (light_shading): a region of spread up to
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
-    #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma; below it the levels
-    #: keep it and the node group gates its exact shading off by the same level weights.
+    #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma, sigma its
+    #: area_spread (lights.Light; the spread for a round light, less for an elongated one:
+    #: studio's 3.97 x 0.41 degree strip 1.80, not 3.99; docs/beyond_split_sum.md "Scheduling
+    #: by area"); below it the levels keep it and the node group gates its exact shading off by
+    #: the same level weights.
     #: Ratio 0.5 since the ellipse model and the keys per mu node (0.75 with the tail cap, 1 with
     #: the anisotropic widening alone, 2 with the isotropic one), measured against 0.75 by
     #: refitting the residual table with each (tools/fit_lookup_mix.py --wide-ratio;
@@ -282,7 +289,8 @@ def light_from_levels(spreads, level_rough, config=EnvConfig()):
     """From level m_j of each light (light_shading): the first level whose alpha = rough^2 is
     at least ratio x spread, ratio = lights_compact_ratio for a compact light (spread at most
     lights_max_spread_deg) and lights_wide_ratio for a wider one (len(level_rough) if none: the
-    light stays in every level)."""
+    light stays in every level). The bake passes each light's area_spread (lights.Light): an
+    elongated light is scheduled by its area, not by its length."""
     compact = np.radians(config.lights_max_spread_deg)
     alphas = np.square(np.asarray(level_rough, np.float64))
     out = []
@@ -327,7 +335,9 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     if cfg.lights_max > 0:
         ext = extract_lights(image, cfg)
         from_level = light_from_levels(
-            [light.spread for light in ext.lights], [lv[0] for lv in levels], cfg
+            [getattr(light, SCHEDULE_SIZE) for light in ext.lights],
+            [lv[0] for lv in levels],
+            cfg,
         )
         extracted = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
         groups = {}  # the lights taken out -> the levels that take out exactly those
