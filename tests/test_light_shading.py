@@ -535,10 +535,11 @@ def test_extraction_reads_the_axis_and_aspect_of_an_elongated_region():
 
 
 def test_an_elongated_light_is_scheduled_by_its_area():
-    """The bake's schedule compares the lobe with a light's area spread (lights.Light): a strip
-    of 4 x 0.4 degrees RMS leaves the shipped levels where the round light of its area (1.79
-    degrees) does, from rough 0.15, not from 0.2 as the round light of its 4.02-degree spread;
-    a round light's area spread is its spread."""
+    """The bake's schedule compares the lobe with a wider light's area spread (schedule_size):
+    a strip of 4 x 0.4 degrees RMS leaves the shipped levels where the round light of its area
+    (1.79 degrees) does, from rough 0.15, not from 0.2 as the round light of its 4.02-degree
+    spread; a round light's area spread is its spread. A compact light (spread at most 1 degree)
+    keeps its spread: a 0.3 x 0.03 degree line is scheduled as the round light of 0.3 degree."""
     cfg = bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS)
     rough = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]
     along, across = np.radians(4.0), np.radians(0.4)
@@ -553,8 +554,18 @@ def test_an_elongated_light_is_scheduled_by_its_area():
         aspect=0.1,
     )
     disc = dataclasses.replace(strip, spread=float(np.sqrt(2.0 * along * across)), aspect=1.0)
+    line = dataclasses.replace(strip, spread=float(np.radians(0.3)), aspect=0.1)
+    dot = dataclasses.replace(line, aspect=1.0)
     assert strip.area_spread == pytest.approx(disc.spread, rel=1e-12)
     assert disc.area_spread == disc.spread
-    got = bake.light_from_levels([li.area_spread for li in (strip, disc)], rough, cfg)
-    by_spread = bake.light_from_levels([strip.spread], rough, cfg)
-    assert got == [3, 3] and by_spread == [4]
+    assert bake.schedule_size(strip, cfg) == strip.area_spread
+    assert bake.schedule_size(line, cfg) == line.spread > line.area_spread
+
+    def first(*ls):
+        spreads = [li.spread for li in ls]
+        sizes = [bake.schedule_size(li, cfg) for li in ls]
+        return bake.light_from_levels(spreads, rough, cfg, sizes=sizes)
+
+    assert first(strip, disc) == [3, 3]
+    assert bake.light_from_levels([strip.spread], rough, cfg) == [4]
+    assert first(line) == first(dot) == [2]

@@ -9,7 +9,11 @@ roughness the relL2 (%) over the probe's sphere (docs/accuracy.md's pixels, gold
 light_shading.shade for that light alone against the exact single scatter of its excess
 radiance (probe_reference.single_scatter of LightExtraction.excess): "round" with the aspect
 set to 1 (the model before the lights' shape), "shaped" with its axis and aspect (shipped).
-No gates: each light is measured as if it were out of every level.
+No gates: each light is measured as if it were out of every level. Each line also gives the
+roughness of the first level the bake takes the light out of (env/bake.light_from_levels of its
+schedule_size: the area spread of a wider light) and, where it differs, the level its spread
+alone would give (the schedule before docs/beyond_split_sum.md "Scheduling lights by their
+area").
 
     .venv/bin/python tools/light_shapes.py --strip
 
@@ -54,6 +58,12 @@ def shape_errors(light_row, excess, size, rough, material="gold"):
         got = light_shading.shade(row, normals, view, rough, r, g)
         out.append(pr.metrics(pr._image(got, rows, cols, size), exact)[0])
     return out
+
+
+def first_rough(spreads, sizes, level_rough, config):
+    """The roughness of each light's first level out (light_from_levels; "never": none)."""
+    m = env_bake.light_from_levels(spreads, level_rough, config, sizes=sizes)
+    return [f"{level_rough[i]:g}" if i < len(level_rough) else "never" for i in m]
 
 
 def strip_errors(mu_o, rough, angle_deg, nodes=light_shading.ELLIPSE_NODES):
@@ -104,16 +114,24 @@ def main():
             env = hdri.prepare(path)[0]
         ext = env_bake.extract_lights(env, config)
         arr = light_shading.lights_array(ext.lights, len(ext.lights))
+        level_rough = [lv[0] for lv in env_bake.levels_of(env, config)]
+        spreads = [li.spread for li in ext.lights]
+        sizes = [env_bake.schedule_size(li, config) for li in ext.lights]
+        scheduled = first_rough(spreads, sizes, level_rough, config)
+        by_spread = first_rough(spreads, spreads, level_rough, config)
         for j, light in enumerate(ext.lights):
             along = light.spread / np.sqrt(1.0 + light.aspect**2)
             cells = []
             for rough in roughs:
                 rnd, shaped = shape_errors(arr[j], ext.excess[j], args.size, rough)
                 cells.append(f"rough {rough:g}: round {100 * rnd:.1f}, shaped {100 * shaped:.1f}")
+            moved = "" if scheduled[j] == by_spread[j] else f" (by its spread: {by_spread[j]})"
             print(
                 f"{name} light {j}: energy {light.luminance_power / ext.total_energy:.3f}, "
                 f"spread {np.degrees(light.spread):.2f} deg, RMS {np.degrees(along):.2f} x "
-                f"{np.degrees(light.aspect * along):.2f} deg; " + "; ".join(cells),
+                f"{np.degrees(light.aspect * along):.2f} deg, area spread "
+                f"{np.degrees(light.area_spread):.2f} deg, out of the levels from rough "
+                f"{scheduled[j]}{moved}; " + "; ".join(cells),
                 flush=True,
             )
 

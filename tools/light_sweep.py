@@ -115,8 +115,9 @@ def scheduled_cases(env, rough_list, size=24):
     normals, _, _, inter = pr.probe_pixels(size)
     ext = bake.extract_lights(env, cfg)
     level_rough = list(prefilter.level_roughness(cfg.specular_levels))
-    sizes = [getattr(li, bake.SCHEDULE_SIZE) for li in ext.lights]
-    from_level = bake.light_from_levels(sizes, level_rough, cfg)
+    sizes = [bake.schedule_size(li, cfg) for li in ext.lights]
+    spreads = [li.spread for li in ext.lights]
+    from_level = bake.light_from_levels(spreads, level_rough, cfg, sizes=sizes)
     arr = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
     for rough in rough_list:
         out = [

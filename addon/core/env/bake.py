@@ -33,10 +33,10 @@ from . import lights as lights_mod
 #: beyond_split_sum.md). Rung 5 renders with OSL in Cycles (compat.OSL_LOOKUPS), whose SVM
 #: stack 4 lights overflowed already before the gates.
 DEFAULT_LIGHTS = 4
-#: The Light attribute that the schedule compares the lobe with (light_from_levels): its area
-#: spread (lights.Light.area_spread). luts/lookup_mix.json records the one its residual table
-#: was fitted with, and a test compares them.
-SCHEDULE_SIZE = "area_spread"
+#: What the schedule compares the lobe with (schedule_size, light_from_levels).
+#: luts/lookup_mix.json records the one its residual table was fitted with, and a test compares
+#: them.
+SCHEDULE_SIZE = "area spread of a wider light, spread of a compact one"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
 GENERATOR_VERSION = 2
@@ -285,20 +285,31 @@ def extract_lights(image, config):
     )
 
 
-def light_from_levels(spreads, level_rough, config=EnvConfig()):
+def light_from_levels(spreads, level_rough, config=EnvConfig(), sizes=None):
     """From level m_j of each light (light_shading): the first level whose alpha = rough^2 is
-    at least ratio x spread, ratio = lights_compact_ratio for a compact light (spread at most
+    at least ratio x size, ratio = lights_compact_ratio for a compact light (spread at most
     lights_max_spread_deg) and lights_wide_ratio for a wider one (len(level_rough) if none: the
-    light stays in every level). The bake passes each light's area_spread (lights.Light): an
-    elongated light is scheduled by its area, not by its length."""
+    light stays in every level). sizes (radians; None: the spreads): what the lobe is compared
+    with, the bake's schedule_size of each light."""
     compact = np.radians(config.lights_max_spread_deg)
     alphas = np.square(np.asarray(level_rough, np.float64))
     out = []
-    for spread in spreads:
+    for spread, size in zip(spreads, spreads if sizes is None else sizes, strict=True):
         ratio = config.lights_compact_ratio if spread <= compact else config.lights_wide_ratio
-        hits = np.nonzero(alphas >= ratio * spread - 1e-12)[0]
+        hits = np.nonzero(alphas >= ratio * size - 1e-12)[0]
         out.append(int(hits[0]) if hits.size else len(alphas))
     return out
+
+
+def schedule_size(light, config=EnvConfig()):
+    """What the schedule compares the lobe with (light_from_levels, radians): a wider light's
+    area spread (lights.Light.area_spread: an elongated light by its area, not its length), a
+    compact light's spread (at most lights_max_spread_deg: a few texels across, its texel-centre
+    moments are narrower than its bilinear footprint, so its aspect says little about its area:
+    night's 0.2-degree light, sunrise's one-texel line)."""
+    if light.spread <= np.radians(config.lights_max_spread_deg):
+        return float(light.spread)
+    return light.area_spread
 
 
 def _free_level_indices(level_rough, from_level, config):
@@ -313,15 +324,13 @@ def _free_level_indices(level_rough, from_level, config):
     return [i for i in range(first, len(level_rough)) if i < max(from_level)]
 
 
-def bake_terms(image, config=EnvConfig(), progress=None):
-    """Bake every term from a prepared working image (2:1, power-of-two width, sanitised)."""
+def levels_of(image, config=EnvConfig()):
+    """The specular levels (rough, height, source height) a bake of the prepared image bakes:
+    prefilter.plan for its height, then config.specular_keep's subset."""
     cfg = config
-    residual, lights = bright_mod.split(image, cfg.bright_tau, cfg.bright_max)
-    if progress:
-        progress(f"{lights.count} bright texels handled as exact point lights")
-    pyr = hdri_mod.pyramid(residual)
-    work_h = image.shape[0]
-    levels = prefilter.plan(work_h, cfg.specular_levels, cfg.specular_heights, cfg.source_factor)
+    levels = prefilter.plan(
+        image.shape[0], cfg.specular_levels, cfg.specular_heights, cfg.source_factor
+    )
     if cfg.specular_keep is not None:
         keep = [int(i) for i in cfg.specular_keep]
         if not keep or min(keep) < 0 or max(keep) >= len(levels) or keep != sorted(set(keep)):
@@ -330,14 +339,27 @@ def bake_terms(image, config=EnvConfig(), progress=None):
                 f"got {cfg.specular_keep}"
             )
         levels = [levels[i] for i in keep]
+    return levels
+
+
+def bake_terms(image, config=EnvConfig(), progress=None):
+    """Bake every term from a prepared working image (2:1, power-of-two width, sanitised)."""
+    cfg = config
+    residual, lights = bright_mod.split(image, cfg.bright_tau, cfg.bright_max)
+    if progress:
+        progress(f"{lights.count} bright texels handled as exact point lights")
+    pyr = hdri_mod.pyramid(residual)
+    work_h = image.shape[0]
+    levels = levels_of(image, cfg)
     extracted, free_idx = None, []
     sources = [(list(range(len(levels))), image, pyr, lights)]  # (level indices, source...)
     if cfg.lights_max > 0:
         ext = extract_lights(image, cfg)
         from_level = light_from_levels(
-            [getattr(light, SCHEDULE_SIZE) for light in ext.lights],
+            [light.spread for light in ext.lights],
             [lv[0] for lv in levels],
             cfg,
+            sizes=[schedule_size(light, cfg) for light in ext.lights],
         )
         extracted = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
         groups = {}  # the lights taken out -> the levels that take out exactly those
