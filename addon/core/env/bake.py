@@ -87,10 +87,10 @@ class EnvConfig:
     #: Roughness schedule for wider regions (light_shading): a region of spread up to
     #: lights_wide_deg (degrees; 0 = off) may be a light too, taken out of the levels from the
     #: first one whose alpha = rough^2 is at least lights_wide_ratio x sigma, sigma its
-    #: area_spread (lights.Light; the spread for a round light, less for an elongated one:
+    #: area_spread (schedule_size; the spread for a round light, less for an elongated one:
     #: studio's 3.97 x 0.41 degree strip 1.80, not 3.99; docs/beyond_split_sum.md "Scheduling
-    #: by area"); below it the levels keep it and the node group gates its exact shading off by
-    #: the same level weights.
+    #: lights by their area"); below it the levels keep it and the node group gates its exact
+    #: shading off by the same level weights.
     #: Ratio 0.5 since the ellipse model and the keys per mu node (0.75 with the tail cap, 1 with
     #: the anisotropic widening alone, 2 with the isotropic one), measured against 0.75 by
     #: refitting the residual table with each (tools/fit_lookup_mix.py --wide-ratio;

@@ -84,7 +84,8 @@ class Light:
         angles along and across, sigma_1 and sigma_2 = aspect sigma_1, give sqrt(2 sigma_1
         sigma_2) = spread sqrt(2 aspect / (1 + aspect^2)) (a uniform ellipse of semi-axes a, b:
         sqrt(a b / 2), the spread of the disc of its area); the spread itself for a round light.
-        The bake's schedule compares the lobe with this (env/bake.light_from_levels)."""
+        The bake's schedule compares the lobe with this for a wider light
+        (env/bake.schedule_size)."""
         q = float(self.aspect)
         return float(self.spread * np.sqrt(2.0 * q / (1.0 + q * q)))
 
