@@ -1,0 +1,40 @@
+"""The default rung (5) against the exact model on the hardest bundled case, in numpy.
+
+The node group's numpy evaluation (node_groups._eval, which tests/test_probe_blender.py checks
+Eevee against) of the whole material, through tools/term_errors.py, against
+probe_reference.render_exact. docs/accuracy_training.md measures the same case in Eevee.
+"""
+
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from addon.core import probe_reference as pr
+from addon.core.env import bake, hdri
+from tools.beyond_split_sum import bundled_hdris
+from tools.term_errors import MATERIALS, term_images
+
+
+def _bundled(name):
+    paths = [p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr"]
+    if not paths:
+        pytest.skip(f"{name}.exr: Blender's bundled HDRIs are not installed")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return hdri.prepare(paths[0])[0]
+
+
+def test_the_default_meets_the_goal_on_studio_gold_at_rough_0_2():
+    """Studio gold at rough 0.2, 32 px: within the issue's 3% on both figures (2.31 / 2.01%
+    relL2 / MRE). Scheduled by their spread, studio's strip light stayed in the levels that row
+    0.2's lookups read, and the MRE was 3.32% (docs/beyond_split_sum.md "Scheduling lights by
+    their area")."""
+    env = _bundled("studio")
+    b = bake.bake_terms(env, bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS))
+    r, g, rho = MATERIALS["gold"]
+    ref, _ = pr.render_exact(env, 32, 0.2, r, g, rho)
+    got = sum(term_images(b, 32, 0.2, "gold").values())
+    rel, mre = pr.metrics(got, ref)
+    assert np.isfinite(rel) and rel < 0.03 and mre < 0.03, (rel, mre)
