@@ -5,9 +5,10 @@
 
 Runs addon/cli/_bench_accuracy.measure (Eevee node-group probe vs the exact model, split-sum
 floor, Blender's Metallic/Principled BSDFs Eevee vs Cycles), checks the reference's zonal
-resolution on one case, draws a few Eevee / reference / error images (tone-mapped for viewing
-only: radiance / 99th percentile of the reference, clipped, sRGB), and writes the Markdown with
-the command that produced it. matplotlib is used here only (tools/ is not part of the extension).
+resolution on each HDRI (zonal_check), draws a few Eevee / reference / error images
+(tone-mapped for viewing only: radiance / 99th percentile of the reference, clipped, sRGB), and
+writes the Markdown with the command that produced it. matplotlib is used here only (tools/ is
+not part of the extension).
 """
 
 from __future__ import annotations
@@ -150,17 +151,33 @@ def _pct(pair):
     return f"{100 * pair[0]:.1f}% / {100 * pair[1]:.1f}%"
 
 
-def zonal_check(progress):
-    """(rel_l2, mre) of the reference at zonal_height 64 against 128, plastic rough 0.5, forest."""
+#: The zonal check compares the reference's zonal sums with ones this many times finer.
+ZONAL_CHECK_FACTOR = 4
+
+
+def zonal_check(hdris, progress):
+    """Per HDRI, (rel_l2, mre) of the reference (zonal_height acc.ZONAL_HEIGHT) against one with
+    ZONAL_CHECK_FACTOR x that height, for the plastic at rough 0.5 (its diffuse sees the whole
+    sphere) and gold at rough 1.0 (its multiple scattering): the larger of the two each. A check
+    on forest alone (0.11%) missed sunrise, whose horizon sun the plain downsampling moved by
+    1.1% (probe_reference.zonal_sources)."""
     from addon.cli import _bench_accuracy as acc
     from addon.core import probe_reference as ref
 
-    env, _ = acc.env_of(os.path.join(acc.world_dir(), "forest.exr"))
-    r, g, rho = acc.materials()["plastic"]
-    a, _ = ref.render_exact(env, acc.SIZE, 0.5, r, g, rho, zonal_height=acc.ZONAL_HEIGHT)
-    b, _ = ref.render_exact(env, acc.SIZE, 0.5, r, g, rho, zonal_height=128)
-    progress("zonal check done")
-    return ref.metrics(a, b)
+    out = {}
+    mats = acc.materials()
+    for name in hdris:
+        env, _ = acc.env_of(os.path.join(acc.world_dir(), f"{name}.exr"))
+        worst = np.zeros(2)
+        for mat, rough in (("plastic", 0.5), ("gold", 1.0)):
+            r, g, rho = mats[mat]
+            a, _ = ref.render_exact(env, acc.SIZE, rough, r, g, rho, zonal_height=acc.ZONAL_HEIGHT)
+            fine = ZONAL_CHECK_FACTOR * acc.ZONAL_HEIGHT
+            b, _ = ref.render_exact(env, acc.SIZE, rough, r, g, rho, zonal_height=fine)
+            worst = np.maximum(worst, ref.metrics(a, b))
+        out[name] = worst
+        progress(f"zonal check {name}: {100 * worst[0]:.3f}% / {100 * worst[1]:.3f}%")
+    return out
 
 
 def main(argv=None):
@@ -183,7 +200,7 @@ def main(argv=None):
         hdris, acc.ROUGH, native=native, progress=progress, keep=KEEP_GROUP + KEEP_NATIVE
     )
     seconds = time.perf_counter() - t0
-    zonal = None if args.no_zonal_check else zonal_check(progress)
+    zonal = None if args.no_zonal_check else zonal_check(hdris, progress)
 
     os.makedirs(args.img_dir, exist_ok=True)
     g_img = {k: v for k, v in images.items() if len(v) == 3}
@@ -225,7 +242,9 @@ def main(argv=None):
         "(`addon/core/env/bake.py`). Reference: `addon/core/probe_reference.render_exact`",
         "(the exact model: single scattering by visible-normal quadrature plus hot-texel",
         "quadrature, multiple",
-        f"scattering and diffuse by exact texel sums at zonal height {acc.ZONAL_HEIGHT}). The",
+        "scattering and diffuse by exact texel sums at zonal height "
+        f"{acc.ZONAL_HEIGHT} plus the hot texels' excess at full resolution,",
+        "`probe_reference.zonal_sources`). The",
         "split-sum floor is the talk's method with exact ingredients (Karis prefilter at the",
         "pixel's R with n = v = R, times the exact E_F, plus the reference's own multiple and",
         "diffuse terms): what any table-based implementation of the method leaves at best with",
@@ -246,10 +265,14 @@ def main(argv=None):
         "",
     ]
     if zonal is not None:
+        worst = max(zonal, key=lambda k: zonal[k][0] + zonal[k][1])
         lines += [
-            f"Reference resolution check (forest, plastic, rough 0.5): zonal height "
-            f"{acc.ZONAL_HEIGHT} against 128 differs by rel L2 {100 * zonal[0]:.2f}%, "
-            f"MRE {100 * zonal[1]:.2f}%.",
+            f"Reference resolution check (plastic at rough 0.5 and gold at 1.0 on each HDRI):"
+            f" zonal height {acc.ZONAL_HEIGHT} against {ZONAL_CHECK_FACTOR * acc.ZONAL_HEIGHT}"
+            f" differs by at most rel L2 {100 * zonal[worst][0]:.3f}%, MRE"
+            f" {100 * zonal[worst][1]:.3f}% ({worst}); "
+            + ", ".join(f"{k} {100 * v[0]:.3f} / {100 * v[1]:.3f}%" for k, v in zonal.items())
+            + ".",
             "",
         ]
     lines += findings(group_rows, native_rows)

@@ -21,7 +21,7 @@ schedule leaves), and the lookups of a bake of the residual alone plus every lig
 ungated (what the residual's lookups leave when no light stays in any level; the table is
 still the one fitted with the schedule). --far-height bakes with
 EnvConfig.specular_far_height (0: the sharp levels' cut tails dropped, as before prefilter's far
-tails).
+tails). --free-rough bakes with EnvConfig.lights_free_rough.
 """
 
 from __future__ import annotations
@@ -139,12 +139,15 @@ def main():
     ap.add_argument("--size", type=int, default=32)
     ap.add_argument("--lights", action="store_true", help="split the single scatter (docstring)")
     ap.add_argument("--far-height", type=int, help="EnvConfig.specular_far_height")
+    ap.add_argument("--free-rough", help="EnvConfig.lights_free_rough ('off': none)")
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = hdri.prepare(path)[0]
     extra = {} if args.far_height is None else {"specular_far_height": args.far_height}
+    if args.free_rough is not None:
+        extra["lights_free_rough"] = None if args.free_rough == "off" else float(args.free_rough)
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS, **extra)
     bake = env_bake.bake_terms(env, config)
     r, g, rho = MATERIALS[args.material]

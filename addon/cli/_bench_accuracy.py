@@ -23,9 +23,10 @@ Figures (issue 4) over the sphere without the outermost ring: rel L2 = ||a - b||
 MRE = mean |a - b| / (|b| + 1e-3 mean b).
 
 Cost control: the reference uses zonal_height 64 (the lead's default is 128; the multiple and
-diffuse lobes are as wide as a cosine lobe; tools/make_accuracy_docs.py prints the difference
-for one case) and is cached in build/accuracy_cache/ keyed by every input and by the source of
-the reference's modules (REFERENCE_MODULES).
+diffuse lobes are as wide as a cosine lobe, and the hot texels' excess is summed at full
+resolution: probe_reference.zonal_sources; tools/make_accuracy_docs.py prints the difference
+from a 4x finer height on each HDRI) and is cached in build/accuracy_cache/ keyed by every
+input and by the source of the reference's modules (REFERENCE_MODULES).
 --quick: forest, gold and plastic, rough 0.2 and 1.0.
 """
 

@@ -14,7 +14,8 @@ Per pixel, the outgoing radiance L(wo) = int L_env(wi) f(wo, wi) mu_i dwi of the
     texel's footprint (exact decomposition, since bilinear interpolation is linear in the texels);
   * multiple scattering and diffuse: both lobes depend on directions only through mu_o and mu_i,
     so their integrals are exact sums over the texels of the environment (area-downsampled to
-    `zonal_height`, the lobes being as wide as a cosine lobe), weighted by exact solid angles.
+    `zonal_height`, the lobes being as wide as a cosine lobe, with the hot texels' excess over
+    the clamp at full resolution: zonal_sources), weighted by exact solid angles.
 `split_sum_floor` renders the split-sum approximation itself with exact ingredients (Karis 2013
 prefilter with n = v = R at the pixel's own R, evaluated by GGX sampling, times the exact E_F),
 which is the floor of any table-based implementation of the talk's method.
@@ -85,8 +86,10 @@ HOT_FACTOR = 50.0
 HOT_MAX = 1500
 
 
-def hot_texels(env, factor=HOT_FACTOR, limit=HOT_MAX):
-    """Indices (rows, cols) of the brightest texels: luminance > factor x mean, at most limit."""
+def hot_texels(env, factor=None, limit=HOT_MAX):
+    """Indices (rows, cols) of the brightest texels: luminance > factor x mean, at most limit
+    (factor None: HOT_FACTOR, read at the call, so a test can set it to inf: no hot texel)."""
+    factor = HOT_FACTOR if factor is None else factor
     lum = env[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     flat = np.flatnonzero(lum.ravel() > factor * lum.mean())
     if flat.size > limit:
@@ -238,12 +241,10 @@ def single_scatter(env, normals, rough, r, g, k=64, seed=0, chunk=32, fresnel=No
     return out
 
 
-def _zonal_sum(env_small, normals, kernel_of_mu, chunk=128):
-    """sum_texels L(w) kernel(n.w) dOmega for each normal; kernel_of_mu maps (P, T) -> (P, T, C)."""
-    h, w = env_small.shape[:2]
-    dirs = equirect.directions(h, w).reshape(-1, 3)
-    omega = equirect.solid_angles(h, w).reshape(-1)
-    radiance = env_small.reshape(-1, 3).astype(np.float64)
+def _zonal_sum(sources, normals, kernel_of_mu, chunk=128):
+    """sum_texels L(w) kernel(n.w) dOmega for each normal; sources: (directions (T, 3), solid
+    angles (T,), radiance (T, 3)) (zonal_sources); kernel_of_mu maps (P, T) -> (P, T, C)."""
+    dirs, omega, radiance = sources
     out = np.zeros((normals.shape[0], 3))
     for s in range(0, normals.shape[0], chunk):
         sl = slice(s, min(s + chunk, normals.shape[0]))
@@ -258,15 +259,40 @@ def _downsample(env, height):
     return equirect.area_downsample(env, factor) if factor > 1 else env
 
 
+def zonal_sources(env, zonal_height=128):
+    """The texels the zonal sums run over: the environment with its hot texels (hot_texels)
+    clamped to HOT_FACTOR x the mean luminance, area-downsampled to zonal_height, plus each hot
+    texel's excess over the clamp at full resolution (its own direction and solid angle). The
+    split is exact (clamp + excess = the texel), and the downsampling only moves radiance of at
+    most HOT_FACTOR x the mean: downsampling a sun with the rest moved it by up to half a coarse
+    texel, which near a normal's horizon is a first-order error (sunrise.exr, whose sun sits on
+    the horizon: 1.14% relL2 of the diffuse at height 64, 0.29% at 128; docs/accuracy.md's
+    reference check). Returns (directions (T, 3), solid angles (T,), radiance (T, 3)) float64."""
+    env = np.asarray(env[..., :3], np.float64)
+    h, w = env.shape[:2]
+    rows, cols = hot_texels(env)
+    base = env.copy()
+    if rows.size:
+        lum = env @ np.array([0.2126, 0.7152, 0.0722])
+        clamp = HOT_FACTOR * lum.mean()
+        base[rows, cols] *= (clamp / lum[rows, cols])[:, None]
+    small = _downsample(base, zonal_height)
+    sh, sw = small.shape[:2]
+    dirs = [equirect.directions(sh, sw).reshape(-1, 3), equirect.directions(h, w)[rows, cols]]
+    omega = [equirect.solid_angles(sh, sw).reshape(-1), equirect.solid_angles(h, w)[rows, cols]]
+    radiance = [small.reshape(-1, 3), env[rows, cols] - base[rows, cols]]
+    return np.concatenate(dirs), np.concatenate(omega), np.concatenate(radiance)
+
+
 def zonal_terms(env, normals, lobes, zonal_height=128):
     """Exact multiple-scattering and diffuse radiance for each normal (wo = VIEW): (P, 3) each."""
-    small = _downsample(env, zonal_height)
+    sources = zonal_sources(env, zonal_height)
     _, _, mu_o = local_frames(normals)
     e_o = lobes._interp(lobes.e, mu_o)
     ms_norm = 1.0 - lobes.e_avg
     if ms_norm > kc.AVG_EPS:
         m = _zonal_sum(
-            small,
+            sources,
             normals,
             lambda mu: ((1.0 - lobes._interp(lobes.e, mu)) * mu)[..., None] * np.ones(3),
         ) / (np.pi * ms_norm)
@@ -278,7 +304,7 @@ def zonal_terms(env, normals, lobes, zonal_height=128):
     else:
         curve, avg, factor = lobes.d0, lobes.d0_avg, lobes.factor
     ok = 1.0 - avg > kc.AVG_EPS
-    q = _zonal_sum(small, normals, lambda mu: (1.0 - lobes._interp(curve, mu)) * mu[..., None])
+    q = _zonal_sum(sources, normals, lambda mu: (1.0 - lobes._interp(curve, mu)) * mu[..., None])
     q = q / (np.pi * np.where(ok, 1.0 - avg, 1.0))[None, :] * ok[None, :]
     diffuse = lobes.rho * factor * (1.0 - lobes._interp(curve, mu_o)) * q
     return ms, diffuse
