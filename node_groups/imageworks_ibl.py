@@ -50,7 +50,8 @@ SPECULAR_ROUGH = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8,
 
 
 def default_layout():
-    """A layout with the environment-bake defaults (14 specular levels, 8 M levels, 4 x 4 Q)."""
+    """A layout with the environment-bake defaults (17 specular levels, 8 M levels, Q at 7
+    roughness x 4 reflectivity nodes)."""
     return {
         "lut": dict(LUT_SHAPES),
         "specular_rough": list(SPECULAR_ROUGH),
@@ -61,10 +62,10 @@ def default_layout():
         "diffuse": {
             "width": 64,
             "height": 32,
-            "n_rough": 4,
+            "n_rough": 7,
             "n_r": 4,
             "rough0": 0.0,
-            "rough_step": 1 / 3,
+            "rough_step": 1 / 6,
             "r0": 0.0,
             "r_step": 1 / 3,
         },

@@ -54,7 +54,7 @@ def test_default_layout_shapes():
     # level heights: the default HEIGHTS capped at the 64-row working height
     assert [im.shape[0] for im in b.specular] == [64] * 8 + [32] * 9
     assert len(b.multiple) == 8 and b.multiple[0].shape == (32, 64, 3)
-    assert len(b.diffuse) == 4 and all(len(row) == 4 for row in b.diffuse)
+    assert len(b.diffuse) == 7 and all(len(row) == 4 for row in b.diffuse)  # rough 1/6 steps
 
 
 def test_constant_environment_gives_constant_everywhere():

@@ -350,6 +350,16 @@ def test_default_levels_match_the_bake():
 
     assert list(imageworks_ibl.SPECULAR_ROUGH) == list(prefilter.DEFAULT_ROUGH)
     assert imageworks_ibl.default_layout()["specular_rough"] == list(prefilter.DEFAULT_ROUGH)
+    from addon.core.env.bake import EnvConfig
+
+    q = imageworks_ibl.default_layout()["diffuse"]
+    for axis, n, x0, step in (
+        ("diffuse_rough", "n_rough", "rough0", "rough_step"),
+        ("diffuse_r", "n_r", "r0", "r_step"),
+    ):
+        nodes = getattr(EnvConfig(), axis)
+        assert q[n] == len(nodes)
+        np.testing.assert_allclose(q[x0] + q[step] * np.arange(q[n]), nodes, atol=1e-12)
 
 
 def test_specular_atlas_is_shelf_packed():

@@ -64,7 +64,7 @@ def test_roughness_bracketing_keeps_the_neighbour_levels():
     assert plan.specular_keep == (7, 8)  # levels 0.4 <= 0.45 <= 0.5
     plan = sn.plan_bake([M("a", roughness=0.4, **PLASTIC)], lookup="dominant")
     assert [sn.DEFAULT.multiple_rough[i] for i in plan.multiple_keep] == [0.375, 0.5]
-    assert plan.diffuse_rough_keep == (1, 2)  # 1/3 <= 0.4 <= 2/3
+    assert plan.diffuse_rough_keep == (2, 3)  # 1/3 <= 0.4 <= 1/2
     assert plan.diffuse_r_keep == (0, 1)  # r = 0.04
     exact = sn.plan_bake([M("b", roughness=0.5, **PLASTIC)], lookup="dominant")
     assert exact.specular_keep == (8,)  # on a node: no neighbour needed

@@ -21,7 +21,7 @@ schedule leaves), and the lookups of a bake of the residual alone plus every lig
 ungated (what the residual's lookups leave when no light stays in any level; the table is
 still the one fitted with the schedule). --far-height bakes with
 EnvConfig.specular_far_height (0: the sharp levels' cut tails dropped, as before prefilter's far
-tails). --free-rough bakes with EnvConfig.lights_free_rough.
+tails). --free-rough, --diffuse-rough and --diffuse-r bake with those EnvConfig fields.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import dataclasses
 import os
 import sys
 import warnings
+from fractions import Fraction
 
 import numpy as np
 
@@ -140,6 +141,8 @@ def main():
     ap.add_argument("--lights", action="store_true", help="split the single scatter (docstring)")
     ap.add_argument("--far-height", type=int, help="EnvConfig.specular_far_height")
     ap.add_argument("--free-rough", help="EnvConfig.lights_free_rough ('off': none)")
+    ap.add_argument("--diffuse-rough", help="EnvConfig.diffuse_rough, e.g. 0,1/6,1/3,1/2,2/3,5/6,1")
+    ap.add_argument("--diffuse-r", help="EnvConfig.diffuse_r")
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
@@ -148,6 +151,9 @@ def main():
     extra = {} if args.far_height is None else {"specular_far_height": args.far_height}
     if args.free_rough is not None:
         extra["lights_free_rough"] = None if args.free_rough == "off" else float(args.free_rough)
+    for key in ("diffuse_rough", "diffuse_r"):
+        if getattr(args, key) is not None:
+            extra[key] = tuple(float(Fraction(x)) for x in getattr(args, key).split(","))
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS, **extra)
     bake = env_bake.bake_terms(env, config)
     r, g, rho = MATERIALS[args.material]

@@ -67,7 +67,12 @@ class EnvConfig:
     #: below multiple_fine_below read a source multiple_source_factor times their height.
     multiple_source_factor: int = 4
     multiple_fine_below: float = 0.25
-    diffuse_rough: tuple = (0.0, 1 / 3, 2 / 3, 1.0)
+    #: The diffuse Q maps' roughness nodes (the node group blends two, linearly): 1/6 steps,
+    #: since 1/3 steps left sunrise's plastic at rough 0.2 with 0.99 / 1.36% relL2 / MRE of the
+    #: diffuse term (0.39 / 0.54% with 1/6, 0.40 / 0.58% with 1/8; tools/term_errors.py
+    #: --diffuse-rough; docs/beyond_split_sum.md "The diffuse term's roughness nodes"). No
+    #: extra taps: the nodes are rows of one atlas.
+    diffuse_rough: tuple = tuple(i / 6 for i in range(7))
     diffuse_r: tuple = (0.0, 1 / 3, 2 / 3, 1.0)
     diffuse_height: int = 32
     bright_tau: float = bright_mod.TAU
