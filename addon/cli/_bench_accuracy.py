@@ -88,6 +88,7 @@ REFERENCE_MODULES = (
     "ggx",
     "kulla_conty",
     "env/equirect",
+    "env/lights",  # LUMA, the hot texels' luminance
     "fresnel",
     "model",
     "quadrature",

@@ -31,6 +31,7 @@ import numpy as np
 from . import ggx
 from . import kulla_conty as kc
 from .env import equirect
+from .env.lights import LUMA
 from .fresnel import fresnel_artistic
 from .model import Lobes
 from .quadrature import gauss_legendre, seeded_rng
@@ -86,11 +87,16 @@ HOT_FACTOR = 50.0
 HOT_MAX = 1500
 
 
+def luminance(env):
+    """Rec. 709 luminance (H, W) float64 of an RGB(A) environment (env/lights.LUMA)."""
+    return env[..., :3].astype(np.float64) @ LUMA
+
+
 def hot_texels(env, factor=None, limit=HOT_MAX):
     """Indices (rows, cols) of the brightest texels: luminance > factor x mean, at most limit
     (factor None: HOT_FACTOR, read at the call, so a test can set it to inf: no hot texel)."""
     factor = HOT_FACTOR if factor is None else factor
-    lum = env[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    lum = luminance(env)
     flat = np.flatnonzero(lum.ravel() > factor * lum.mean())
     if flat.size > limit:
         flat = flat[np.argsort(lum.ravel()[flat])[::-1][:limit]]
@@ -273,7 +279,7 @@ def zonal_sources(env, zonal_height=128):
     rows, cols = hot_texels(env)
     base = env.copy()
     if rows.size:
-        lum = env @ np.array([0.2126, 0.7152, 0.0722])
+        lum = luminance(env)
         clamp = HOT_FACTOR * lum.mean()
         base[rows, cols] *= (clamp / lum[rows, cols])[:, None]
     small = _downsample(base, zonal_height)
