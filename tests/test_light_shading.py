@@ -88,6 +88,7 @@ SCHEDULED = bake.EnvConfig(
     specular_levels=5,
     specular_heights=(32, 32, 16, 16),
     specular_tail=0.0,
+    lights_split_deg=0.0,  # whole lights: sub-lights are scheduled as these (test_lights.py)
 )
 
 
@@ -473,6 +474,9 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
         "wide_deg": cfg.lights_wide_deg,
         "wide_ratio": cfg.lights_wide_ratio,
         "compact_ratio": cfg.lights_compact_ratio,
+        "split_deg": cfg.lights_split_deg,
+        "split_slots": cfg.lights_split_slots,
+        "free_rough": cfg.lights_free_rough,
         "schedule_size": bake.SCHEDULE_SIZE,
     }
 

@@ -252,3 +252,135 @@ def test_the_bake_grows_only_when_its_config_asks():
     on = bake.extract_lights(img, cfg)
     assert on.lights[0].luminance_power > off.lights[0].luminance_power
     np.testing.assert_array_equal(on.residual, lights.extract_lights(img, grow_k=(1.0,)).residual)
+
+
+def _arch(rgb=(60.0, 55.0, 50.0)):
+    """The smooth sky with an archway of uniform radiance towards +x: a band at elevation 14-18
+    degrees, azimuth -12..12, on two pillars at azimuth 8-12 degrees either side, elevation 2-14
+    (courtyard.exr's 8-degree sky patch is such a shape; docs/beyond_split_sum.md "Wide lights
+    as sub-lights")."""
+    img = _sky_with_suns([])
+    d = equirect.directions(H, W)
+    el, az = np.degrees(np.arcsin(d[..., 2])), np.degrees(np.arctan2(d[..., 1], d[..., 0]))
+    band = (el > 14) & (el < 18) & (np.abs(az) < 12)
+    pillars = (el > 2) & (el <= 14) & (np.abs(az) > 8) & (np.abs(az) < 12)
+    return img + (band | pillars)[..., None] * np.asarray(rgb)
+
+
+def test_a_wide_arch_is_split_into_sub_lights_that_sum_to_it():
+    img = _arch()
+    whole = lights.extract_lights(img)
+    split = lights.extract_lights(img, split_deg=4.0, split_slots=4)
+    (arch,) = whole.lights
+    # ceil((8.95 / 4)^2) = 6 sub-lights wanted, 1 + 4 slots given.
+    assert math.degrees(arch.area_spread) == pytest.approx(8.95, abs=0.01)
+    assert lights.split_counts(whole.lights, math.radians(4.0), 4) == [5]
+    assert len(split.lights) == 5
+    # The same region, partitioned: the residual is unchanged, the excesses and powers add up.
+    np.testing.assert_array_equal(split.residual, whole.residual)
+    np.testing.assert_allclose(sum(split.excess), whole.excess[0], rtol=1e-6, atol=1e-6)
+    power = sum(sub.power for sub in split.lights)
+    np.testing.assert_allclose(power, arch.power, rtol=1e-9)
+    assert split.lights_energy == pytest.approx(whole.lights_energy, rel=1e-9)
+    assert sum(sub.n_texels for sub in split.lights) == arch.n_texels
+    lum = img @ lights.LUMA
+    for sub, excess in zip(split.lights, split.excess, strict=True):
+        np.testing.assert_array_equal(sub.whole.power, arch.power)
+        assert sub.spread < 0.35 * arch.spread
+        assert sub.direction @ arch.direction > math.cos(math.radians(15.0))
+        mine = (excess @ lights.LUMA) > 0
+        assert sub.peak_luminance == pytest.approx(lum[mine].max(), rel=1e-6)
+    # Deterministic: the same input gives the same sub-lights.
+    again = lights.extract_lights(img, split_deg=4.0, split_slots=4)
+    for a, b in zip(split.lights, again.lights, strict=True):
+        np.testing.assert_array_equal(a.direction, b.direction)
+
+
+def test_sub_lights_shade_an_arch_that_one_ellipse_cannot():
+    """The arch's exact single scatter (F = 1) on the 24 px probe against the light model of
+    the whole arch as one uniform ellipse (its moments) and as 5 sub-lights: relL2 49.3 / 20.4%
+    against 2.6 / 0.5% at rough 0.2 / 0.3 (measured)."""
+    from addon.core import light_shading
+    from addon.core import probe_reference as pr
+
+    img = _arch()
+    whole = lights.extract_lights(img)
+    split = lights.extract_lights(img, split_deg=4.0, split_slots=4)
+    size = 24
+    normals, rows, cols, _ = pr.probe_pixels(size)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    ones = np.ones(3)
+
+    def image(x):
+        return pr._image(x, rows, cols, size)
+
+    for rough, one_at_least, split_at_most in ((0.2, 0.4, 0.03), (0.3, 0.15, 0.01)):
+        exact = image(pr.single_scatter(whole.excess[0], normals, rough, ones, ones))
+        one = light_shading.shade(
+            light_shading.lights_array(whole.lights, 1), normals, view, rough, ones, ones
+        )
+        subs = light_shading.shade(
+            light_shading.lights_array(split.lights, len(split.lights)),
+            normals,
+            view,
+            rough,
+            ones,
+            ones,
+        )
+        assert pr.metrics(image(one), exact)[0] > one_at_least
+        assert pr.metrics(image(subs), exact)[0] < split_at_most
+
+
+def test_slots_go_to_the_strongest_wide_light_and_never_to_a_compact_one():
+    sun = ([0.2, -0.9, 0.4], math.radians(0.5), [20000.0, 19000.0, 18000.0])
+    img = _sky_with_suns([sun]) + _arch(rgb=(30.0, 28.0, 25.0)) - _sky_with_suns([])
+    whole = lights.extract_lights(img)
+    assert whole.lights[0].spread < math.radians(1.0)  # the sun is the strongest
+    assert lights.split_counts(whole.lights, math.radians(4.0), 2) == [1, 3]
+    split = lights.extract_lights(img, split_deg=4.0, split_slots=2)
+    assert len(split.lights) == 4 and split.lights[0].whole is None
+    for sub in split.lights[1:]:
+        np.testing.assert_array_equal(sub.whole.power, whole.lights[1].power)
+    # A light no wider than split_deg stays whole, whatever the slots.
+    assert lights.split_counts(whole.lights, math.radians(10.0), 4) == [1, 1]
+    off = lights.extract_lights(img, split_deg=4.0, split_slots=0)
+    assert [a.power.tolist() for a in off.lights] == [a.power.tolist() for a in whole.lights]
+
+
+def test_split_parameters_are_checked():
+    for bad in ({"split_deg": -1.0, "split_slots": 2}, {"split_deg": 4.0, "split_slots": -1}):
+        with pytest.raises(ValueError, match="split"):
+            lights.extract_lights(np.ones((16, 32, 3)), **bad)
+
+
+def test_the_bake_schedules_sub_lights_as_their_whole_light():
+    """Sub-lights leave the levels with the light they were split from (bake.schedule_size):
+    out of the levels from their own, smaller size they took held-out forest's gold at rough
+    0.2 from 1.40 to 3.40% relL2 (tools/term_errors.py --split)."""
+    from addon.core import light_shading
+    from addon.core.env import bake
+
+    img = _arch()
+    cfg = bake.EnvConfig(lights_max=2)
+    assert cfg.lights_split_deg > 0 and cfg.lights_split_slots > 0  # on by default
+    split = bake.extract_lights(img, cfg)
+    whole = lights.extract_lights(img, max_spread=math.radians(cfg.lights_wide_deg))
+    assert len(split.lights) == 1 + cfg.lights_split_slots
+    sizes = {bake.schedule_size(sub, cfg) for sub in split.lights}
+    assert sizes == {bake.schedule_size(whole.lights[0], cfg)}
+    # The bake's lights array: a row per light made, lights_max rows at least.
+    small = np.ascontiguousarray(img[::4, ::4])
+    few = bake.bake_terms(small, bake.EnvConfig(lights_max=1, lights_split_slots=2))
+    assert few.lights.shape[0] == 3 and np.all(few.lights[:, 4:7] > 0)
+    from_level = few.lights[:, light_shading.FROM_LEVEL]
+    assert np.all(from_level == from_level[0])
+    none = bake.bake_terms(small, bake.EnvConfig(lights_max=3, lights_split_deg=0.0))
+    assert none.lights.shape[0] == 3 and np.all(none.lights[1:, 4:7] == 0)
+    off = dataclasses_replace(cfg, lights_split_deg=0.0)
+    assert "lights_split_deg" not in off.to_json() and "lights_split_deg" in cfg.to_json()
+
+
+def dataclasses_replace(obj, **kw):
+    import dataclasses
+
+    return dataclasses.replace(obj, **kw)

@@ -586,7 +586,17 @@ def main():
         else None,
         "lights": {
             key: getattr(lights_config(), f"lights_{key}")
-            for key in ("max", "k", "max_spread_deg", "wide_deg", "wide_ratio", "compact_ratio")
+            for key in (
+                "max",
+                "k",
+                "max_spread_deg",
+                "wide_deg",
+                "wide_ratio",
+                "compact_ratio",
+                "split_deg",
+                "split_slots",
+                "free_rough",
+            )
         }
         | {"schedule_size": env_bake.SCHEDULE_SIZE},
         "light_model": light_shading.shipped_model(),

@@ -115,7 +115,7 @@ def main():
         ext = env_bake.extract_lights(env, config)
         arr = light_shading.lights_array(ext.lights, len(ext.lights))
         level_rough = [lv[0] for lv in env_bake.levels_of(env, config)]
-        spreads = [li.spread for li in ext.lights]
+        spreads = [env_bake.scheduled_light(li).spread for li in ext.lights]
         sizes = [env_bake.schedule_size(li, config) for li in ext.lights]
         scheduled = first_rough(spreads, sizes, level_rough, config)
         by_spread = first_rough(spreads, spreads, level_rough, config)

@@ -116,9 +116,10 @@ def scheduled_cases(env, rough_list, size=24):
     ext = bake.extract_lights(env, cfg)
     level_rough = list(prefilter.level_roughness(cfg.specular_levels))
     sizes = [bake.schedule_size(li, cfg) for li in ext.lights]
-    spreads = [li.spread for li in ext.lights]
+    spreads = [bake.scheduled_light(li).spread for li in ext.lights]
     from_level = bake.light_from_levels(spreads, level_rough, cfg, sizes=sizes)
-    arr = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
+    rows = max(cfg.lights_max, len(ext.lights))
+    arr = light_shading.lights_array(ext.lights, rows, from_level)
     for rough in rough_list:
         out = [
             j

@@ -21,7 +21,8 @@ schedule leaves), and the lookups of a bake of the residual alone plus every lig
 ungated (what the residual's lookups leave when no light stays in any level; the table is
 still the one fitted with the schedule). --far-height bakes with
 EnvConfig.specular_far_height (0: the sharp levels' cut tails dropped, as before prefilter's far
-tails). --free-rough, --diffuse-rough and --diffuse-r bake with those EnvConfig fields.
+tails). --free-rough, --diffuse-rough, --diffuse-r and --split bake with those EnvConfig
+fields.
 """
 
 from __future__ import annotations
@@ -143,6 +144,7 @@ def main():
     ap.add_argument("--free-rough", help="EnvConfig.lights_free_rough ('off': none)")
     ap.add_argument("--diffuse-rough", help="EnvConfig.diffuse_rough, e.g. 0,1/6,1/3,1/2,2/3,5/6,1")
     ap.add_argument("--diffuse-r", help="EnvConfig.diffuse_r")
+    ap.add_argument("--split", help="EnvConfig.lights_split_deg,lights_split_slots, e.g. 3,4")
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
@@ -154,6 +156,9 @@ def main():
     for key in ("diffuse_rough", "diffuse_r"):
         if getattr(args, key) is not None:
             extra[key] = tuple(float(Fraction(x)) for x in getattr(args, key).split(","))
+    if args.split is not None:
+        deg, slots = args.split.split(",")
+        extra["lights_split_deg"], extra["lights_split_slots"] = float(deg), int(slots)
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS, **extra)
     bake = env_bake.bake_terms(env, config)
     r, g, rho = MATERIALS[args.material]

@@ -113,13 +113,25 @@ class EnvConfig:
     #: (1, 2, 5) and the residual table refitted, rung 5 gains from rough 0.45 up but loses at
     #: 0.2-0.25 (docs/beyond_split_sum.md "Growing the lights' regions").
     lights_grow_k: tuple = ()
+    #: Splitting (lights.py step 7): up to lights_split_slots more lights, handed to the
+    #: strongest wide lights as sub-lights (a light of area spread s into up to
+    #: ceil((s / lights_split_deg)^2) power-weighted k-means clusters of its texels), so that a
+    #: wide region that is not an ellipse (courtyard's archway of sky) is shaded as several.
+    #: With lights_free_rough 0.3, courtyard's gold at rough 0.25 / 0.3 / 0.35 went 3.12 / 4.04
+    #: / 4.56 -> 2.35 / 2.89 / 2.57% relL2 and held-out forest's at 0.25 3.11 -> 1.97%, before
+    #: the table's refit (tools/term_errors.py --split; docs/beyond_split_sum.md "Wide lights as
+    #: sub-lights"). 0: off.
+    lights_split_deg: float = 4.0
+    lights_split_slots: int = 4
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
     #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
     #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
     #: wide lights. Per table row, so pixels between rows 0.3 and 0.4 blend both and the
     #: radiance stays continuous (tools/fit_lookup_mix.py --eval-only; docs/beyond_split_sum.md
-    #: "Light-free levels for rough pixels").
-    lights_free_rough: float | None = 0.4
+    #: "Light-free levels for rough pixels"). 0.3 since the wide lights are split (above): 0.4
+    #: left row 0.3 reading sharp levels that keep courtyard's sky patches (4.16% relL2 at
+    #: rough 0.3 with the split, 2.89% with 0.3).
+    lights_free_rough: float | None = 0.3
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
@@ -135,6 +147,8 @@ class EnvConfig:
             d["lights_grow_k"] = [float(g) for g in self.lights_grow_k]
         else:
             del d["lights_grow_k"]  # off: config hashes of earlier bakes stay valid
+        if not (self.lights_split_deg and self.lights_split_slots):
+            del d["lights_split_deg"], d["lights_split_slots"]  # off: earlier hashes stay valid
         if self.specular_keep is not None:
             d["specular_keep"] = [int(i) for i in self.specular_keep]
         else:
@@ -287,6 +301,8 @@ def extract_lights(image, config):
         config.lights_max,
         max_spread=np.radians(widest),
         grow_k=config.lights_grow_k,
+        split_deg=config.lights_split_deg,
+        split_slots=config.lights_split_slots,
     )
 
 
@@ -306,12 +322,22 @@ def light_from_levels(spreads, level_rough, config=EnvConfig(), sizes=None):
     return out
 
 
+def scheduled_light(light):
+    """The light the schedule reads for ``light``: the whole light a sub-light was split from
+    (lights.py step 7), else the light itself."""
+    return light.whole if light.whole is not None else light
+
+
 def schedule_size(light, config=EnvConfig()):
     """What the schedule compares the lobe with (light_from_levels, radians): a wider light's
     area spread (lights.Light.area_spread: an elongated light by its area, not its length), a
     compact light's spread (at most lights_max_spread_deg: a few texels across, its texel-centre
     moments are narrower than its bilinear footprint, so its aspect says little about its area:
-    night's 0.2-degree light, sunrise's one-texel line)."""
+    night's 0.2-degree light, sunrise's one-texel line). A sub-light (lights.py step 7) is
+    scheduled as the light it was split from: the levels keep its part of a wide region as long
+    as they keep the region (sub-lights out of the levels from their own smaller size took
+    forest at rough 0.2 from 1.40 to 3.40% relL2, gold; docs/beyond_split_sum.md)."""
+    light = scheduled_light(light)
     if light.spread <= np.radians(config.lights_max_spread_deg):
         return float(light.spread)
     return light.area_spread
@@ -361,12 +387,13 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     if cfg.lights_max > 0:
         ext = extract_lights(image, cfg)
         from_level = light_from_levels(
-            [light.spread for light in ext.lights],
+            [scheduled_light(light).spread for light in ext.lights],
             [lv[0] for lv in levels],
             cfg,
             sizes=[schedule_size(light, cfg) for light in ext.lights],
         )
-        extracted = light_shading.lights_array(ext.lights, cfg.lights_max, from_level)
+        rows = max(int(cfg.lights_max), len(ext.lights))  # sub-lights take rows only if made
+        extracted = light_shading.lights_array(ext.lights, rows, from_level)
         groups = {}  # the lights taken out -> the levels that take out exactly those
         for lev in range(len(levels)):
             out_of = tuple(j for j, m in enumerate(from_level) if m <= lev)

@@ -34,6 +34,16 @@ Issue 3 "Light extraction" and BEYOND_SPLIT_SUM.md ("Light extraction plus a fit
    g Y_mean instead, when that region holds no other kept light and its power spread is at
    most ``grow_spread`` x the region's own (so a sun is not merged with the sky around it).
 
+7. Splitting (``split_deg``, ``split_slots``): a wide region is not always an ellipse
+   (courtyard.exr's 8-degree sky patch is an archway: a band with two pillars), and the
+   uniform ellipse of its moments shades it with 9.8% relL2 of its own single scatter at rough
+   0.3 (docs/beyond_split_sum.md "Wide lights as sub-lights"). Up to ``split_slots`` more
+   lights are handed out in order of power: a kept light of area spread s (Light.area_spread)
+   becomes up to ceil((s / split_deg)^2) sub-lights, the clusters of a power-weighted
+   spherical k-means of its texels (split_light), each a light of its own (power, direction,
+   spread and shape of its texels' excess), so that residual + lights = image still holds.
+   A sub-light keeps its whole light (Light.whole), whose size the bake's schedule reads.
+
 Input: NaN, inf and negative components are treated as 0 (a documented fallback, counted in
 ``extra["sanitised_components"]``; the bundled courtyard.exr has 12 tiny negatives).
 """
@@ -50,6 +60,8 @@ from . import equirect
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 DEFAULT_K = 10.0
 DEFAULT_MAX_LIGHTS = 4
+#: Splitting (module docstring, step 7): at most this many Lloyd steps of the k-means.
+KMEANS_ITERS = 50
 #: Growing (module docstring, step 6): a grown region's power spread may be at most this factor
 #: times the region's own.
 GROW_SPREAD = 1.25
@@ -72,6 +84,9 @@ class Light:
     axis: np.ndarray = field(default_factory=lambda: np.zeros(3))
     #: RMS angle across the major axis over the RMS angle along it, in (0, 1]; 1: round.
     aspect: float = 1.0
+    #: A sub-light (step 7): the light it was split from, which the bake's schedule reads
+    #: (env/bake.schedule_size); None: a whole light.
+    whole: Light | None = field(default=None, repr=False)
 
     @property
     def angular_radius(self):
@@ -276,6 +291,81 @@ def _grow(img, lum, mean, om, d, regions, spreads, grow_k, grow_spread):
     return out
 
 
+def _spherical_kmeans(dirs, w, m, iters=KMEANS_ITERS):
+    """Labels (N,) of m power-weighted spherical k-means clusters of unit dirs (N, 3) with
+    weights w (N,) > 0: deterministic seeds (the weighted mean direction, then each next seed
+    the texel of largest w (1 - cos) to its nearest seed), then Lloyd steps on the weighted mean
+    directions until the labels stop changing."""
+    mean = w @ dirs
+    seeds = [mean / max(np.linalg.norm(mean), 1e-300)]
+    for _ in range(m - 1):
+        far = np.min(1.0 - dirs @ np.array(seeds).T, axis=1)
+        seeds.append(dirs[int(np.argmax(w * far))])
+    centres = np.array(seeds)
+    labels = np.argmax(dirs @ centres.T, axis=1)
+    for _ in range(iters):
+        sums = np.stack([np.bincount(labels, w * dirs[:, c], m) for c in range(3)], axis=1)
+        norms = np.linalg.norm(sums, axis=1, keepdims=True)
+        centres = np.where(norms > 0, sums / np.maximum(norms, 1e-300), centres)
+        new = np.argmax(dirs @ centres.T, axis=1)
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    return labels
+
+
+def split_light(light, excess, om, d, m):
+    """[(Light, excess (H, W, 3))] of m sub-lights of one light (step 7): its texels'
+    power-weighted spherical k-means clusters, each with the power, direction, spread and shape
+    of its texels' excess; the excesses sum to ``excess``. Fewer than m when the light has fewer
+    texels or a cluster comes out empty; [(light, excess)] for m <= 1."""
+    w = (excess @ LUMA) * om
+    on = np.flatnonzero(w.ravel() > 0)
+    m = min(int(m), on.size)
+    if m <= 1:
+        return [(light, excess)]
+    labels = _spherical_kmeans(d.reshape(-1, 3)[on], w.ravel()[on], m)
+    lum_all = excess @ LUMA
+    floor = light.peak_luminance - float(lum_all.max())  # the luminance its excess is over
+    out = []
+    for c in range(m):
+        mask = np.zeros(w.size, dtype=bool)
+        mask[on[labels == c]] = True
+        if not mask.any():
+            continue
+        mask = mask.reshape(w.shape)
+        part = excess * mask[..., None]
+        power, centroid, spread = _region_stats(part, om, d)
+        direction = centroid / np.linalg.norm(centroid)
+        axis, aspect = light_shape(part, om, d, direction)
+        sub = Light(
+            direction=direction,
+            solid_angle=float(om[mask].sum()),
+            power=power,
+            n_texels=int(mask.sum()),
+            peak_luminance=float(lum_all[mask].max()) + floor,
+            spread=spread,
+            axis=axis,
+            aspect=aspect,
+            whole=light,
+        )
+        out.append((sub, part))
+    return out
+
+
+def split_counts(lights, split_deg, slots):
+    """Sub-lights per light (step 7): ceil((area_spread / split_deg)^2), at least 1, the extra
+    ``slots`` handed out in the lights' order (strongest first) until none is left."""
+    counts = []
+    left = int(slots)
+    for light in lights:
+        want = int(np.ceil((light.area_spread / split_deg) ** 2 - 1e-9)) if split_deg else 1
+        extra = min(max(want - 1, 0), left)
+        left -= extra
+        counts.append(1 + extra)
+    return counts
+
+
 def extract_lights(
     image,
     k=DEFAULT_K,
@@ -284,17 +374,24 @@ def extract_lights(
     max_spread=None,
     grow_k=(),
     grow_spread=GROW_SPREAD,
+    split_deg=0.0,
+    split_slots=0,
 ):
     """Lights and residual of an equirect HDRI (H, W, 3), row 0 = top; see the module docstring.
     max_spread (radians): only regions whose power spread (Light.spread) is at most this can
     become lights; wider ones stay in the residual (with clamp="kept"). grow_k: the factors of
-    step 6 (below k; empty: no growing), grow_spread its limit."""
+    step 6 (below k; empty: no growing), grow_spread its limit. split_deg (degrees; 0: off) and
+    split_slots: step 7, after which there are up to max_lights + split_slots lights."""
     img, n_bad = _check(image)
     if not k > 0:
         raise ValueError(f"threshold factor k must be > 0, got {k}")
     grow_k = tuple(float(g) for g in grow_k)
     if any(not 0 < g < k for g in grow_k):
         raise ValueError(f"grow_k factors must lie in (0, k = {k}), got {grow_k}")
+    if not split_deg >= 0 or int(split_slots) < 0:
+        raise ValueError(
+            f"split_deg must be >= 0 and split_slots >= 0, got {split_deg}, {split_slots}"
+        )
     if clamp not in ("kept", "all"):
         raise ValueError(f"clamp must be 'kept' or 'all', got {clamp!r}")
     max_lights = int(max_lights)
@@ -361,6 +458,15 @@ def extract_lights(
         )
     for j, light in enumerate(lights):
         light.axis, light.aspect = light_shape(per_light[j], om, dirs, light.direction)
+    if split_deg > 0 and split_slots > 0 and lights:
+        counts = split_counts(lights, np.radians(split_deg), split_slots)
+        pairs = [
+            pair
+            for light, ex, m in zip(lights, per_light, counts, strict=True)
+            for pair in split_light(light, ex, om, dirs, m)
+        ]
+        lights = [p[0] for p in pairs]
+        per_light = [p[1] for p in pairs]
     kept_mask = np.isin(labels, keep)
     residual = img - sum(per_light, np.zeros_like(img))
     if clamp == "all":  # the other regions' excess over T is dropped
