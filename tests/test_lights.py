@@ -384,3 +384,18 @@ def dataclasses_replace(obj, **kw):
     import dataclasses
 
     return dataclasses.replace(obj, **kw)
+
+
+def test_the_bake_keeps_at_most_eight_light_rows():
+    """bake.MAX_LIGHT_ROWS: what the residual table was fitted with (4 + 4 lights); the split's
+    slots shrink to fit, more lights than that are refused."""
+    from addon.core.env import bake
+
+    img = _arch()
+    assert bake.MAX_LIGHT_ROWS == 8
+    five = bake.extract_lights(img, bake.EnvConfig(lights_max=5, lights_split_slots=4))
+    assert len(five.lights) == 4  # 1 + the 3 slots left of 8
+    eight = bake.extract_lights(img, bake.EnvConfig(lights_max=8, lights_split_slots=4))
+    assert len(eight.lights) == 1
+    with pytest.raises(ValueError, match="at most 8"):
+        bake.extract_lights(img, bake.EnvConfig(lights_max=9))

@@ -141,12 +141,13 @@ def test_probe_matches_numpy_evaluation(bake, engine, rtol):
     assert np.all(pixels[corner][:, 3] < 1e-3)
 
 
-def lit_bake(free=False):
+def lit_bake(free=False, rows=2):
     """The smooth stand-in plus two extracted lights (light_shading.lights_array rows), the second
     elongated: rung 5.
     free: also light-free copies of levels 1-3 (other smooth maps), which the table rows from
     rough 0.4 on read with every gate open (PARAMS' 0.37 blends row 0.3, as scheduled, and row
-    0.4, light-free)."""
+    0.4, light-free). rows > 2: as many lights in all, the others dimmer small lights around
+    the sphere (the bake's largest lights array: env/bake.MAX_LIGHT_ROWS)."""
     from addon.core import light_shading
     from addon.core.env.equirect import directions
 
@@ -162,6 +163,15 @@ def lit_bake(free=False):
     axis = np.cross(b.lights[1, :3], [0.0, 0.0, 1.0])
     b.lights[1, light_shading.AXIS : light_shading.AXIS + 3] = axis / np.linalg.norm(axis)
     b.lights[:, light_shading.ASPECT] = (1.0, 0.4)
+    if rows > 2:
+        more = np.zeros((rows - 2, light_shading.COLUMNS))
+        az = np.linspace(0.0, 2.0 * np.pi, rows - 2, endpoint=False) + 0.4
+        more[:, :3] = np.stack([np.cos(az) * 0.8, np.sin(az) * 0.8, np.full_like(az, 0.6)], 1)
+        more[:, 3] = 0.03
+        more[:, 4:7] = (0.8, 0.7, 0.6)
+        more[:, 7] = 3e-3
+        more[:, light_shading.ASPECT] = 1.0
+        b.lights = np.concatenate([b.lights, more])
     if free:
         b.specular_free = [None] * len(b.specular)
         for i in (1, 2, 3):
@@ -173,6 +183,28 @@ def lit_bake(free=False):
             )
         b.lights_free_rough = 0.4
     return b
+
+
+def test_the_most_lights_a_bake_makes_link_and_render_in_eevee():
+    """env/bake.MAX_LIGHT_ROWS lights: the material's uniform block holds every light's node
+    constants (8 overflowed Eevee's 64 KiB: "Uniform block node_tree too big (68912/65536)"),
+    and the render matches the group's numpy evaluation within the rung-5 tolerance of the
+    test below (a shader that failed to link renders no sphere)."""
+    from addon.blender import probe
+    from addon.core.env import bake as env_bake
+
+    bake = lit_bake(rows=env_bake.MAX_LIGHT_ROWS)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "probe_eevee_lights6.exr")
+        pixels, arrays, graph = probe.render_probe(
+            bake, PARAMS, SIZE, "eevee", out, lookup="lights"
+        )
+    assert arrays["env:lights"].shape[1] == 3 * env_bake.MAX_LIGHT_ROWS
+    want, core, _ = expected(arrays, graph, SIZE)
+    rel = np.abs(pixels[core][:, :3] - want) / np.abs(want)
+    print("eevee 6 lights max rel", rel.max(), "mean rel", rel.mean())
+    slope = normal_slope(arrays, graph, core)
+    assert (rel - (EEVEE_RTOL + NORMAL_ERR * slope[:, None])).max() < 0.0, rel.max()
 
 
 @pytest.mark.parametrize("lookup", ["fitted", "lights", "lights-free"])

@@ -145,6 +145,7 @@ def main():
     ap.add_argument("--diffuse-rough", help="EnvConfig.diffuse_rough, e.g. 0,1/6,1/3,1/2,2/3,5/6,1")
     ap.add_argument("--diffuse-r", help="EnvConfig.diffuse_r")
     ap.add_argument("--split", help="EnvConfig.lights_split_deg,lights_split_slots, e.g. 3,4")
+    ap.add_argument("--max-lights", type=int, default=None, help="EnvConfig.lights_max")
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
@@ -159,7 +160,7 @@ def main():
     if args.split is not None:
         deg, slots = args.split.split(",")
         extra["lights_split_deg"], extra["lights_split_slots"] = float(deg), int(slots)
-    config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS, **extra)
+    config = env_bake.EnvConfig(lights_max=args.max_lights or env_bake.DEFAULT_LIGHTS, **extra)
     bake = env_bake.bake_terms(env, config)
     r, g, rho = MATERIALS[args.material]
 

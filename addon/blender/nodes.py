@@ -117,6 +117,18 @@ def _depths(graph):
     return depth
 
 
+def _constant_inputs(bn):
+    """Mark every unlinked input of a node hide_value (SOCK_HIDE_VALUE), so that Eevee compiles
+    its value into the shader as a constant: an input without that flag, available or not (a
+    Math node's unused operands), becomes a uniform of the material's node_tree block, which
+    Eevee caps at 64 KiB, and rung 5 with 4 lights was within about 1 KiB of it (5 lights:
+    66752 bytes; docs/node_group.md "Eevee's uniform block"). The values are unchanged, so
+    every engine renders the same; inside a group of ours nobody edits them."""
+    for sock in bn.inputs:
+        if not sock.is_linked and not sock.hide_value:
+            sock.hide_value = True
+
+
 def _fill(ng, graph, images, groups):
     nodes, links = ng.nodes, ng.links
     gin = nodes.new("NodeGroupInput")
@@ -154,6 +166,7 @@ def _fill(ng, graph, images, groups):
                 links.new(_socket(made[src.node].outputs, src.socket), sock)
             else:
                 _set_const(sock, src)
+        _constant_inputs(bn)
     gin.location = (0.0, 0.0)
     gout.location = (220.0 * (max(depth.values(), default=0) + 2), 0.0)
     for name, src in graph.links_out.items():

@@ -4,8 +4,8 @@ Always (bpy-free), for every lookup of the quality ladder: nodes per group (sub-
 once and per instance), texture taps and images per material. Unless --quick (needs bpy): the
 standard probe (scene.py) rendered in Eevee with the node group (every rung) and with Eevee's
 own Metallic BSDF (Physical Conductor, the same gold-like (n, k) from Gulbrandsen's mapping),
-same resolution and samples, same process and HDRI; first-render time (includes the shader
-compile) and the mean of the next renders.
+same resolution and samples, same process and HDRI (--hdri: a bundled one, default forest.exr);
+first-render time (includes the shader compile) and the mean of the next renders.
 """
 
 from __future__ import annotations
@@ -101,7 +101,8 @@ def run(args, progress):
 
     from ..blender import probe, scene
 
-    hdri = [os.path.join(scene.bundled_hdri_dir(), HDRI)]
+    name = getattr(args, "hdri", None) or HDRI
+    hdri = [os.path.join(scene.bundled_hdri_dir(), name)]
     env_bake = importlib.import_module("..core.env.bake", __package__)
     progress(f"baking {hdri[0]}")
     bake = env_bake.bake_environment(hdri[0])
@@ -127,7 +128,11 @@ def run(args, progress):
             first = _timed_renders(sc, path, 1)[0]
             rest = _timed_renders(sc, path, RENDERS)
             rows.append((label, first, float(np.mean(rest)), float(np.min(rest))))
-    print(f"Eevee probe {SIZE} px, 1 sample, {HDRI}, gold-like rough 0.3 ({RENDERS} renders)")
+    n_lights = int(np.count_nonzero(np.any(lit.lights[:, 4:7] > 0, axis=1)))
+    print(
+        f"Eevee probe {SIZE} px, 1 sample, {name} (rung 5: {lit.lights.shape[0]} light rows, "
+        f"{n_lights} lit), gold-like rough 0.3 ({RENDERS} renders)"
+    )
     print(f"{'material':16s} {'first s':>8s} {'mean s':>8s} {'min s':>8s} {'ratio':>6s}")
     for label, first, mean, best in rows:
         print(f"{label:16s} {first:8.2f} {mean:8.3f} {best:8.3f} {mean / rows[0][2]:6.2f}")

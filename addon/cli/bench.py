@@ -32,6 +32,10 @@ TARGETS = {
 def add_arguments(p):
     p.add_argument("target", choices=sorted(TARGETS), help="what to measure")
     p.add_argument("--quick", action="store_true", help="fewer reference points (smoke run)")
+    p.add_argument(
+        "--hdri",
+        help="bundled HDRI that nodegroup renders (default forest.exr; courtyard.exr: 8 lights)",
+    )
 
 
 def run(args):

@@ -36,6 +36,12 @@ DEFAULT_LIGHTS = 4
 #: What the schedule compares the lobe with (schedule_size, light_from_levels).
 #: luts/lookup_mix.json records the one its residual table was fitted with, and a test compares
 #: them.
+#: Rows of a bake's lights array at most (lights_max plus the sub-lights of splitting): the
+#: most the residual table was fitted with (4 + 4) and the frame-time bench measured
+#: (`python -m addon bench nodegroup --hdri courtyard.exr`). Eevee links more: with the
+#: groups' constants compiled in (blender/nodes._constant_inputs) 16 lights render; before
+#: that 5 overflowed its 64 KiB uniform block (66752 bytes; docs/node_group.md).
+MAX_LIGHT_ROWS = 8
 SCHEDULE_SIZE = "area spread of a wider light, spread of a compact one"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
@@ -113,14 +119,15 @@ class EnvConfig:
     #: (1, 2, 5) and the residual table refitted, rung 5 gains from rough 0.45 up but loses at
     #: 0.2-0.25 (docs/beyond_split_sum.md "Growing the lights' regions").
     lights_grow_k: tuple = ()
-    #: Splitting (lights.py step 7): up to lights_split_slots more lights, handed to the
+    #: Splitting (lights.py step 7): up to lights_split_slots more lights (and at most
+    #: MAX_LIGHT_ROWS in all), handed to the
     #: strongest wide lights as sub-lights (a light of area spread s into up to
     #: ceil((s / lights_split_deg)^2) power-weighted k-means clusters of its texels), so that a
     #: wide region that is not an ellipse (courtyard's archway of sky) is shaded as several.
-    #: With lights_free_rough 0.3, courtyard's gold at rough 0.25 / 0.3 / 0.35 went 3.12 / 4.04
-    #: / 4.56 -> 2.35 / 2.89 / 2.57% relL2 and held-out forest's at 0.25 3.11 -> 1.97%, before
-    #: the table's refit (tools/term_errors.py --split; docs/beyond_split_sum.md "Wide lights as
-    #: sub-lights"). 0: off.
+    #: With lights_free_rough 0.3 and the residual table refitted, courtyard's gold at rough
+    #: 0.25 / 0.3 / 0.35 went 3.12 / 4.04 / 4.56 -> 2.43 / 2.47 / 2.60% relL2 and held-out
+    #: forest's at 0.25 3.11 -> 2.03% (tools/term_errors.py; docs/beyond_split_sum.md "Wide
+    #: lights as sub-lights"). lights_split_slots 0: off.
     lights_split_deg: float = 4.0
     lights_split_slots: int = 4
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
@@ -130,7 +137,7 @@ class EnvConfig:
     #: radiance stays continuous (tools/fit_lookup_mix.py --eval-only; docs/beyond_split_sum.md
     #: "Light-free levels for rough pixels"). 0.3 since the wide lights are split (above): 0.4
     #: left row 0.3 reading sharp levels that keep courtyard's sky patches (4.16% relL2 at
-    #: rough 0.3 with the split, 2.89% with 0.3).
+    #: rough 0.3 with the split, 2.89% with 0.3, before the table's refit).
     lights_free_rough: float | None = 0.3
     #: Indices of the specular levels to bake (None: all). A scene that uses only part of the
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
@@ -295,6 +302,12 @@ def extract_lights(image, config):
     image: up to lights_max regions above lights_k x the mean, of spread up to the larger of
     lights_max_spread_deg and lights_wide_deg, grown by lights_grow_k."""
     widest = max(config.lights_max_spread_deg, config.lights_wide_deg)
+    if config.lights_max > MAX_LIGHT_ROWS:
+        raise ValueError(
+            f"lights_max must be at most {MAX_LIGHT_ROWS} (Eevee's uniform block holds the "
+            f"node constants of that many lights), got {config.lights_max}"
+        )
+    slots = min(int(config.lights_split_slots), MAX_LIGHT_ROWS - int(config.lights_max))
     return lights_mod.extract_lights(
         image,
         config.lights_k,
@@ -302,7 +315,7 @@ def extract_lights(image, config):
         max_spread=np.radians(widest),
         grow_k=config.lights_grow_k,
         split_deg=config.lights_split_deg,
-        split_slots=config.lights_split_slots,
+        split_slots=slots,
     )
 
 
