@@ -51,7 +51,7 @@ def test_get_or_create_and_rebuild_when_stale(fresh):
     images, _, layout = _images()
     graph = imageworks_ibl.build(layout)
     ng = nodes.build(graph, images)
-    assert ng[nodes.STAMP_KEY] == graph.stamp()
+    assert ng[nodes.STAMP_KEY] == nodes.stamp_of(graph)
     marker = ng.nodes.new("NodeFrame")
     marker.name = "user frame"
     again = nodes.build(graph, images)
@@ -60,8 +60,39 @@ def test_get_or_create_and_rebuild_when_stale(fresh):
     stale = imageworks_ibl.build(layout, variant="conventional")
     rebuilt = nodes.build(stale, images)
     assert rebuilt == ng and "user frame" not in rebuilt.nodes  # stale: rebuilt in place
-    assert rebuilt[nodes.STAMP_KEY] == stale.stamp()
+    assert rebuilt[nodes.STAMP_KEY] == nodes.stamp_of(stale)
     assert len(bpy.data.node_groups) == n_groups
+
+
+def test_constants_are_compiled_in_and_older_builds_are_rebuilt(fresh):
+    """Every unlinked input inside a realised group is hide_value, which Eevee compiles as a
+    constant rather than a uniform of its 64 KiB block (nodes._constant_inputs; docs/node_group.md
+    "Eevee's uniform block"); a group stamped by the builder before (the spec's stamp alone) is
+    rebuilt, its sub-groups too."""
+    from addon.blender import nodes
+    from node_groups import imageworks_ibl
+
+    images, _, layout = _images()
+    graph = imageworks_ibl.build(layout)
+    ng = nodes.build(graph, images)
+    groups = [ng] + [n.node_tree for n in nodes.all_nodes(ng) if n.type == "GROUP"]
+    loose = [
+        (g.name, n.name, s.identifier)
+        for g in groups
+        for n in g.nodes
+        if n.type not in ("GROUP_INPUT", "GROUP_OUTPUT", "GROUP")
+        for s in n.inputs
+        if not s.is_linked and not s.hide_value
+    ]
+    # A group node's inputs follow its sub-group's interface (hide_value is not kept per
+    # instance), so those few stay uniforms.
+    assert not loose, loose[:5]
+    sub = next(g for g in groups if g.name.startswith(".IW Channel"))
+    sub[nodes.STAMP_KEY] = imageworks_ibl.build(layout).all_groups()[sub.name].stamp()
+    sub.nodes.new("NodeFrame").name = "user frame"
+    nodes.build(graph, images)
+    assert "user frame" not in sub.nodes  # rebuilt
+    assert sub[nodes.STAMP_KEY].endswith(f"+b{nodes.BUILDER_VERSION}")
 
 
 def test_realised_interface(fresh):

@@ -1,7 +1,8 @@
 """Realise bpy-free node-group specs (node_groups/) as Blender shader node groups.
 
 build(graph, images) is get-or-create by name: a group whose version stamp (custom property
-STAMP_KEY, from Graph.stamp(): declared version + hash of the content) matches is reused, a
+STAMP_KEY, stamp_of: Graph.stamp(), the declared version + hash of the content, and
+BUILDER_VERSION, how this module realises it) matches is reused, a
 stale one of ours is cleared and rebuilt in place (instances keep pointing at it), and a user's
 group of the same name is never touched (ours then takes Blender's next free name). Images are
 (re)assigned on every call, so one realised group follows the current environment bake.
@@ -19,9 +20,19 @@ _spec = package()._spec
 KINDS, SOCKET_TYPES, Ref = _spec.KINDS, _spec.SOCKET_TYPES, _spec.Ref
 
 STAMP_KEY = "imageworks_ibl_stamp"
+#: How this module realises a spec; part of every realised group's stamp (stamp_of), so that a
+#: change here rebuilds the groups of existing .blend files. 2: unlinked inputs compiled in as
+#: constants (_constant_inputs; before it, 8 lights' .IW Light sub-groups reused from an older
+#: build would overflow Eevee's uniform block).
+BUILDER_VERSION = 2
 #: Custom property with the spec name of a group the add-on built (issue 6: a user's group of
 #: the same name is never cleared; ours then lives under Blender's next free name).
 SPEC_KEY = "imageworks_ibl_spec"
+
+
+def stamp_of(graph):
+    """The stamp a realised group of ``graph`` carries: the spec's stamp and BUILDER_VERSION."""
+    return f"{graph.stamp()}+b{BUILDER_VERSION}"
 
 
 def own_group(name):
@@ -191,7 +202,7 @@ def build(graph, images=None):
     images = images or {}
     groups = {}
     for name, g in graph.all_groups().items():
-        stamp = g.stamp()
+        stamp = stamp_of(g)
         ng = own_group(name)
         if ng is not None and ng.get(STAMP_KEY) != stamp:
             ng.nodes.clear()

@@ -155,7 +155,7 @@ def connect(layout, env_images):
             )
     main = bpy.data.node_groups.get(graph.name)
     snap = []
-    if main is not None and main.get(nodes.STAMP_KEY) != graph.stamp():
+    if main is not None and main.get(nodes.STAMP_KEY) != nodes.stamp_of(graph):
         snap = _instances(main)
     group = nodes.build(graph, {**luts, **env_images})
     group.use_fake_user = True  # saved with the .blend even before a material uses it
