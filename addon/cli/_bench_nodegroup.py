@@ -55,6 +55,37 @@ def _timed_renders(sc, path, n):
     return out
 
 
+#: A rung's render whose interior pixels are off the group's numpy evaluation by more than this
+#: (max relative error) is flagged: a material that failed to compile in Eevee renders no
+#: sphere, and its frame time is not the group's (Eevee reports it only in the log; 6 and 8
+#: lights overflowed its uniform block before blender/nodes._constant_inputs).
+MATCH_RTOL = 0.02
+
+
+def _render_error(path, graph, arrays, params):
+    """Max relative error of the rendered probe at path against the group's numpy evaluation
+    (interior pixels: the outermost ring left out, as the accuracy pages do)."""
+    from node_groups import _eval
+
+    from ..blender import scene
+    from ..core import exr
+
+    pixels = exr.read_exr(path)
+    normals, _ = scene.pixel_geometry(SIZE)
+    c = -1.0 + (np.arange(SIZE) + 0.5) * 2.0 / SIZE
+    x, z = np.meshgrid(c, -c)
+    core = (x * x + z * z) < (1.0 - 2.5 / SIZE) ** 2
+    n = normals[core]
+    inputs = {
+        k: (np.broadcast_to(v, n.shape) if isinstance(v, tuple) else np.full(len(n), v))
+        for k, v in params.items()
+    }
+    view = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
+    want = _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": view, "Position": n}, arrays)
+    want = want["Color"][:, :3]
+    return float(np.max(np.abs(pixels[core][:, :3] - want) / np.maximum(np.abs(want), 1e-6)))
+
+
 def _metallic_material(params):
     import bpy
 
@@ -118,7 +149,7 @@ def run(args, progress):
             else:
                 lookup = label[3:]
                 src = lit if lookup == "lights" else bake
-                group, *_ = probe.group_for_bake(src, lookup=lookup)
+                group, arrays, _, graph = probe.group_for_bake(src, lookup=lookup)
                 mat = probe.material_with_group(group, params)
             scene.add_sphere(sc, mat)
             scene.add_camera(sc)
@@ -127,14 +158,20 @@ def run(args, progress):
             progress(f"{label}: first render (compiles shaders)")
             first = _timed_renders(sc, path, 1)[0]
             rest = _timed_renders(sc, path, RENDERS)
-            rows.append((label, first, float(np.mean(rest)), float(np.min(rest))))
+            err = None if label == "Metallic BSDF" else _render_error(path, graph, arrays, params)
+            rows.append((label, first, float(np.mean(rest)), float(np.min(rest)), err))
     n_lights = int(np.count_nonzero(np.any(lit.lights[:, 4:7] > 0, axis=1)))
     print(
         f"Eevee probe {SIZE} px, 1 sample, {name} (rung 5: {lit.lights.shape[0]} light rows, "
         f"{n_lights} lit), gold-like rough 0.3 ({RENDERS} renders)"
     )
-    print(f"{'material':16s} {'first s':>8s} {'mean s':>8s} {'min s':>8s} {'ratio':>6s}")
-    for label, first, mean, best in rows:
-        print(f"{label:16s} {first:8.2f} {mean:8.3f} {best:8.3f} {mean / rows[0][2]:6.2f}")
+    print(f"{'material':16s} {'first s':>8s} {'mean s':>8s} {'min s':>8s} {'ratio':>6s}  render")
+    for label, first, mean, best, err in rows:
+        check = "" if err is None else f"  max rel {err:.1e} vs numpy"
+        if err is not None and not err <= MATCH_RTOL:
+            check += " NOT THE GROUP (failed to compile?): its time is not the group's"
+        print(f"{label:16s} {first:8.2f} {mean:8.3f} {best:8.3f} {mean / rows[0][2]:6.2f}{check}")
     print("ratio: mean frame time / the Metallic BSDF's; first - mean ~ the shader compile")
+    if any(err is not None and not err <= MATCH_RTOL for *_, err in rows):
+        return 1
     return 0
