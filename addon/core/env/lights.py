@@ -36,8 +36,9 @@ Issue 3 "Light extraction" and BEYOND_SPLIT_SUM.md ("Light extraction plus a fit
 
 7. Splitting (``split_deg``, ``split_slots``): a wide region is not always an ellipse
    (courtyard.exr's 8-degree sky patch is an archway: a band with two pillars), and the
-   uniform ellipse of its moments shades it with 9.8% relL2 of its own single scatter at rough
-   0.3 (docs/beyond_split_sum.md "Wide lights as sub-lights"). Up to ``split_slots`` more
+   uniform ellipse of its moments shades a synthetic archway with 20.4% relL2 of its own single
+   scatter at rough 0.3, its 5 sub-lights with 0.5% (tests/test_lights.py; docs/
+   beyond_split_sum.md "Wide lights as sub-lights"). Up to ``split_slots`` more
    lights are handed out in order of power: a kept light of area spread s (Light.area_spread)
    becomes up to ceil((s / split_deg)^2) sub-lights, the clusters of a power-weighted
    spherical k-means of its texels (split_light), each a light of its own (power, direction,
@@ -319,13 +320,13 @@ def split_light(light, excess, om, d, m):
     power-weighted spherical k-means clusters, each with the power, direction, spread and shape
     of its texels' excess; the excesses sum to ``excess``. Fewer than m when the light has fewer
     texels or a cluster comes out empty; [(light, excess)] for m <= 1."""
-    w = (excess @ LUMA) * om
+    lum_all = excess @ LUMA
+    w = lum_all * om
     on = np.flatnonzero(w.ravel() > 0)
     m = min(int(m), on.size)
     if m <= 1:
         return [(light, excess)]
     labels = _spherical_kmeans(d.reshape(-1, 3)[on], w.ravel()[on], m)
-    lum_all = excess @ LUMA
     floor = light.peak_luminance - float(lum_all.max())  # the luminance its excess is over
     out = []
     for c in range(m):
