@@ -265,7 +265,7 @@ def default_field():
     return next(f for f, lk, _ in RUNGS if lk == imageworks_ibl.DEFAULT_LOOKUP)
 
 
-def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=()):
+def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=(), rungs=RUNGS):
     """Rows of figures and kept images.
 
     Returns (group_rows, native_rows, images): group_rows are dicts hdri, material, rough,
@@ -274,6 +274,7 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
     (rel_l2, mre) against Cycles, noise (rel_l2, mre) of a second Cycles seed against the first;
     images[(hdri, material, rough)] = (eevee, exact, floor) for
     the (hdri, material, rough) in `keep`. native: True (every HDRI), False, or HDRI names.
+    rungs: the node-group columns rendered (a subset of RUNGS that holds the default rung).
     """
     from ..core import probe_reference as ref
 
@@ -287,7 +288,7 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
         name = os.path.basename(name)[:-4] if os.path.isabs(name) else name
         env, env_id = env_of(path)
         tiles = {
-            f: group_tiles(path, mats, roughs, SIZE, progress, lookup=lk) for f, lk, _ in RUNGS
+            f: group_tiles(path, mats, roughs, SIZE, progress, lookup=lk) for f, lk, _ in rungs
         }
         for i, (mat, (r, g, rho)) in enumerate(mats.items()):
             for j, rough in enumerate(roughs):
@@ -295,7 +296,7 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
                 exact, floor = reference(env, env_id, SIZE, rough, r, g, rho)
                 eevee = tiles[default_field()][i, j, :, :, :3]
                 row = {"hdri": name, "material": mat, "rough": rough}
-                for field, _, _ in RUNGS:
+                for field, _, _ in rungs:
                     row[field] = ref.metrics(tiles[field][i, j, :, :, :3], exact)
                 row["eevee"] = row[default_field()]
                 row["floor"] = ref.metrics(floor, exact)
@@ -303,12 +304,10 @@ def measure(hdris, roughs, mat_names=None, native=True, progress=print, keep=())
                 group_rows.append(row)
                 if (name, mat, rough) in keep:
                     images[(name, mat, rough)] = (eevee, exact, floor)
+                cells = ", ".join(f"{f} {_pct(row[f])}%" for f, _, _ in rungs)
                 progress(
-                    f"{name} {mat} {rough:.2f}: Eevee {100 * row['eevee'][0]:.1f}% / "
-                    f"{100 * row['eevee'][1]:.1f}%, plain R {100 * row['plain'][0]:.1f}% / "
-                    f"{100 * row['plain'][1]:.1f}%, rung 4 {_pct(row['fitted'])}%, "
-                    f"rung 5 {_pct(row['lights'])}%, floor {100 * row['floor'][0]:.1f}% / "
-                    f"{100 * row['floor'][1]:.1f}% (reference {row['ref_s']:.0f} s)"
+                    f"{name} {mat} {rough:.2f}: {cells}, floor {_pct(row['floor'])}% "
+                    f"(reference {row['ref_s']:.0f} s)"
                 )
         if native is True or (native and name in native):
             ev = native_tiles(path, env_id, "eevee", NATIVE_ROUGH, NATIVE_SIZE, progress)
@@ -331,28 +330,28 @@ def _pct(pair):
     return f"{100 * pair[0]:.1f} / {100 * pair[1]:.1f}"
 
 
-def group_table(rows):
+def group_table(rows, rungs=RUNGS):
     """Markdown: one line per (hdri, material, rough)."""
-    heads = " | ".join(f"Eevee, {h}" for _, _, h in RUNGS)
+    heads = " | ".join(f"Eevee, {h}" for _, _, h in rungs)
     out = [
         f"| HDRI | material | rough | {heads} | split-sum floor (exact, along R) |",
-        "|---|---|---:|" + "---:|" * (len(RUNGS) + 1),
+        "|---|---|---:|" + "---:|" * (len(rungs) + 1),
     ]
     for r in rows:
-        cells = " | ".join(_pct(r[f]) for f, _, _ in RUNGS)
+        cells = " | ".join(_pct(r[f]) for f, _, _ in rungs)
         out.append(
             f"| {r['hdri']} | {r['material']} | {r['rough']:.2f} | {cells} | {_pct(r['floor'])} |"
         )
     return "\n".join(out)
 
 
-def summary_table(rows):
+def summary_table(rows, rungs=RUNGS):
     """Markdown: per material and rough, over the HDRIs: median rel L2 / median MRE (max of
     the two figures' maxima) for every rung and the floor."""
-    heads = " | ".join(h for _, _, h in RUNGS)
+    heads = " | ".join(h for _, _, h in rungs)
     out = [
         f"| material | rough | HDRIs | {heads} | split-sum floor |",
-        "|---|---:|---:|" + "---:|" * (len(RUNGS) + 1),
+        "|---|---:|---:|" + "---:|" * (len(rungs) + 1),
     ]
     keys = []
     for r in rows:
@@ -361,7 +360,7 @@ def summary_table(rows):
     for mat, rough in keys:
         sel = [r for r in rows if r["material"] == mat and r["rough"] == rough]
         cells = []
-        for field in [f for f, _, _ in RUNGS] + ["floor"]:
+        for field in [f for f, _, _ in rungs] + ["floor"]:
             v = 100 * np.array([r[field] for r in sel])
             cells.append(f"{np.median(v[:, 0]):.1f} / {np.median(v[:, 1]):.1f} ({v.max():.1f})")
         out.append(f"| {mat} | {rough:.2f} | {len(sel)} | " + " | ".join(cells) + " |")
