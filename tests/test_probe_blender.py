@@ -67,29 +67,20 @@ PARAMS = {
 
 
 def expected(arrays, graph, size):
-    from addon.blender.scene import pixel_geometry
+    from addon.blender.scene import pixel_geometry, rim_free_mask
 
     normals, inside = pixel_geometry(size)
     # Leave out the outermost ring at the silhouette (the polygonal rim, issue 4).
-    c = -1.0 + (np.arange(size) + 0.5) * 2.0 / size
-    x, z = np.meshgrid(c, -c)
-    core = (x * x + z * z) < (1.0 - 2.5 / size) ** 2
+    core = rim_free_mask(size)
     return evaluate_at(arrays, graph, normals[core]), core, inside
 
 
 def evaluate_at(arrays, graph, n):
     """The numpy evaluation of the group's Color at PARAMS for normals n (P, 3), viewed along
     +y as in the probe."""
-    from node_groups import _eval
+    from addon.blender.probe import numpy_color
 
-    v = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
-    inputs = {
-        k: (np.broadcast_to(val, n.shape) if isinstance(val, tuple) else np.full(len(n), val))
-        for k, val in PARAMS.items()
-    }
-    return _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": v, "Position": n}, arrays)[
-        "Color"
-    ]
+    return numpy_color(graph, arrays, PARAMS, n)
 
 
 def normal_slope(arrays, graph, core, step=1e-4, tries=4, seed=0):
@@ -299,12 +290,10 @@ def test_sampling_facts_closest_exact_linear_seamless():
         from addon.core.exr import read_exr
 
         pixels = read_exr(pixels)
-    from addon.blender.scene import pixel_geometry
+    from addon.blender.scene import pixel_geometry, rim_free_mask
 
-    normals, inside = pixel_geometry(size)
-    c = -1.0 + (np.arange(size) + 0.5) * 2.0 / size
-    x, z = np.meshgrid(c, -c)
-    core = (x * x + z * z) < (1.0 - 2.5 / size) ** 2
+    normals, _ = pixel_geometry(size)
+    core = rim_free_mask(size)
     n = normals[core]
     vv = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
     want = _eval.evaluate(graph, {}, {"Normal": n, "Incoming": vv, "Position": n}, {"env": env})

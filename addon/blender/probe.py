@@ -28,6 +28,23 @@ def group_for_bake(bake, variant="improved", specular_sampling="atlas", lookup=N
     return group, arrays, layout, graph
 
 
+def numpy_color(graph, arrays, params, normals):
+    """The group's Color (P, 4) evaluated in numpy (node_groups._eval) at normals (P, 3), viewed
+    along +y as in the probe; params: {socket name: scalar or (3,) tuple}. What a probe render
+    of the group is checked against (tests/test_probe_blender.py, `bench nodegroup`)."""
+    import numpy as np
+
+    from node_groups import _eval
+
+    view = np.broadcast_to([0.0, -1.0, 0.0], normals.shape)
+    inputs = {
+        k: (np.broadcast_to(v, normals.shape) if isinstance(v, tuple) else np.full(len(normals), v))
+        for k, v in params.items()
+    }
+    geometry = {"Normal": normals, "Incoming": view, "Position": normals}
+    return _eval.evaluate(graph, inputs, geometry, arrays)["Color"]
+
+
 def material_with_group(group, params):
     """A material whose surface is the group's Shader; params: {socket name: value}."""
     from . import compat

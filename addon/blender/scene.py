@@ -142,6 +142,17 @@ def pixel_geometry(size):
     return np.stack([x, y, z], axis=-1), inside
 
 
+def rim_free_mask(size, ring_px=2.5):
+    """(H, W) mask of the probe's pixel centres at least ring_px pixels inside the silhouette:
+    the pixels a render is compared on, leaving out the rim where Eevee's polygonal sphere and
+    the analytic one differ (issue 4: the outermost ring is left out)."""
+    import numpy as np
+
+    c = -1.0 + (np.arange(size) + 0.5) * 2.0 / size
+    x, z = np.meshgrid(c, -c)
+    return (x * x + z * z) < (1.0 - ring_px / size) ** 2
+
+
 def bundled_hdri_dir():
     """Blender's bundled studio-light HDRIs (<version>/datafiles/studiolights/world)."""
     import glob

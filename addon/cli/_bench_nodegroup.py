@@ -64,25 +64,13 @@ MATCH_RTOL = 0.02
 
 def _render_error(path, graph, arrays, params):
     """Max relative error of the rendered probe at path against the group's numpy evaluation
-    (interior pixels: the outermost ring left out, as the accuracy pages do)."""
-    from node_groups import _eval
-
-    from ..blender import scene
+    (scene.rim_free_mask's pixels, as tests/test_probe_blender.py compares)."""
+    from ..blender import probe, scene
     from ..core import exr
 
     pixels = exr.read_exr(path)
-    normals, _ = scene.pixel_geometry(SIZE)
-    c = -1.0 + (np.arange(SIZE) + 0.5) * 2.0 / SIZE
-    x, z = np.meshgrid(c, -c)
-    core = (x * x + z * z) < (1.0 - 2.5 / SIZE) ** 2
-    n = normals[core]
-    inputs = {
-        k: (np.broadcast_to(v, n.shape) if isinstance(v, tuple) else np.full(len(n), v))
-        for k, v in params.items()
-    }
-    view = np.broadcast_to([0.0, -1.0, 0.0], n.shape)
-    want = _eval.evaluate(graph, inputs, {"Normal": n, "Incoming": view, "Position": n}, arrays)
-    want = want["Color"][:, :3]
+    core = scene.rim_free_mask(SIZE)
+    want = probe.numpy_color(graph, arrays, params, scene.pixel_geometry(SIZE)[0][core])[:, :3]
     return float(np.max(np.abs(pixels[core][:, :3] - want) / np.maximum(np.abs(want), 1e-6)))
 
 
