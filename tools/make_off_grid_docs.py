@@ -87,10 +87,9 @@ def page(parts):
         f"Eevee on llvmpipe, then `--merge`). Code: commit {commit}.",
         "",
         "docs/accuracy.md (held out) and docs/accuracy_training.md (in sample) sample issue 4's",
-        "roughness grid. This page renders the default rung (5) and rung 4 at rough "
-        + ", ".join(f"{x:g}" for x in roughs)
-        + ", between",
-        "those values and between the fitted tables' rows (every 0.1), for gold and the talk's",
+        "roughness grid. This page renders the default rung (5) and rung 4 at rough",
+        ", ".join(f"{x:g}" for x in roughs) + ": between those values and between the fitted",
+        "tables' rows (every 0.1), for gold and the talk's",
         "semiconductor on all eight bundled HDRIs. Probe, reference and figures are",
         "docs/accuracy.md's (`addon/cli/_bench_accuracy.measure`): 32 px, 1 TAA sample, the",
         "exact model by `probe_reference.render_exact`, relL2 / MRE in percent over the sphere",
