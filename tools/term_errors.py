@@ -22,7 +22,8 @@ ungated (what the residual's lookups leave when no light stays in any level; the
 still the one fitted with the schedule). --far-height bakes with
 EnvConfig.specular_far_height (0: the sharp levels' cut tails dropped, as before prefilter's far
 tails). --free-rough, --diffuse-rough, --diffuse-r and --split bake with those EnvConfig
-fields.
+fields, --lights-k and --wide-ratio with EnvConfig.lights_k and lights_wide_ratio; --turn
+turns the HDRI about +Z (the same environment seen by other pixels of the probe).
 """
 
 from __future__ import annotations
@@ -146,17 +147,28 @@ def main():
     ap.add_argument("--diffuse-r", help="EnvConfig.diffuse_r")
     ap.add_argument("--split", help="EnvConfig.lights_split_deg,lights_split_slots, e.g. 3,4")
     ap.add_argument("--max-lights", type=int, default=None, help="EnvConfig.lights_max")
+    ap.add_argument("--lights-k", type=float, help="EnvConfig.lights_k (the lights' threshold)")
+    ap.add_argument("--wide-ratio", type=float, help="EnvConfig.lights_wide_ratio")
+    ap.add_argument(
+        "--turn", type=float, default=0.0, help="turn the HDRI about +Z by this many degrees"
+    )
     args = ap.parse_args()
     path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = hdri.prepare(path)[0]
+    if args.turn:  # whole texel columns, as tools/fit_lookup_mix.Scene turns its HDRIs
+        env = np.roll(env, round(args.turn / 360 * env.shape[1]), axis=1)
     extra = {} if args.far_height is None else {"specular_far_height": args.far_height}
     if args.free_rough is not None:
         extra["lights_free_rough"] = None if args.free_rough == "off" else float(args.free_rough)
     for key in ("diffuse_rough", "diffuse_r"):
         if getattr(args, key) is not None:
             extra[key] = tuple(float(Fraction(x)) for x in getattr(args, key).split(","))
+    if args.lights_k is not None:
+        extra["lights_k"] = args.lights_k
+    if args.wide_ratio is not None:
+        extra["lights_wide_ratio"] = args.wide_ratio
     if args.split is not None:
         deg, slots = args.split.split(",")
         extra["lights_split_deg"], extra["lights_split_slots"] = float(deg), int(slots)
@@ -176,7 +188,8 @@ def main():
         cells = [f"whole {fig(total, ref)}"]
         cells += [f"{t} {fig(got[t], parts[t])}" for t in got]
         cells += [f"exact {t}: {fig(total - got[t] + parts[t], ref)}" for t in got]
-        print(f"{args.hdri} {args.material} rough {rough:g}: " + "; ".join(cells), flush=True)
+        turn = f" turned {args.turn:g} deg" if args.turn else ""
+        print(f"{args.hdri}{turn} {args.material} rough {rough:g}: " + "; ".join(cells), flush=True)
         if args.lights:
             for line in lights_split(
                 env, bake, config, args.size, rough, args.material, parts["single"], fig
