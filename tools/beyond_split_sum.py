@@ -37,6 +37,21 @@ def bundled_hdris():
     return sorted(glob.glob(pattern))
 
 
+def prepared_hdri(name, turn_deg=0.0):
+    """A bundled HDRI by name (or an .exr file by path, e.g. build/sun_case.exr), as
+    env/hdri.prepare gives it (its warnings on the bundled files' negative texels silenced),
+    turned about +Z by turn_deg rounded to whole texel columns: the same environment seen by
+    other pixels of the probe."""
+    if not (name.endswith(".exr") and os.path.exists(name)):
+        name = next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = hdri.prepare(name)[0]
+    if turn_deg:
+        env = np.roll(env, round(turn_deg / 360 * env.shape[1]), axis=1)
+    return env
+
+
 def run(rough, size):
     paths = bundled_hdris()
     names = [os.path.basename(p)[:-4] for p in paths]

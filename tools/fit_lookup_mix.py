@@ -37,8 +37,7 @@ from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.albedo import albedo_ss  # noqa: E402
 from addon.core.albedo import cosine_histogram as albedo_histogram  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri  # noqa: E402
-from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from tools.beyond_split_sum import prepared_hdri  # noqa: E402
 
 TRAIN = ("courtyard", "interior", "night", "studio", "sunrise")
 TEST = ("forest", "city", "sunset")
@@ -48,13 +47,6 @@ LIGHTS_K = 10.0
 F1 = (1.0, 1.0, 1.0)  # r = g = 1: F = 1, a Fresnel-neutral fit
 SHIPPED = os.path.join(ROOT, "luts", lookup_mix.FILE)
 EVAL_ROUGH = (0.2, 0.25, 0.3, 0.45, 0.5, 0.7, 0.75, 1.0)
-
-
-def _path(name):
-    """A bundled HDRI by name, or an .exr file by path (--eval-hdris build/sun_case.exr)."""
-    if name.endswith(".exr") and os.path.exists(name):
-        return name
-    return next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
 
 
 #: Training pixels below the probe's reach (rim_pixels): the sphere's pixels of mu_o in
@@ -82,11 +74,9 @@ class Scene:
     rim: and rim_pixels(), training only)."""
 
     def __init__(self, name, size=SIZE, config=None, rim=False, turn_deg=0.0):
+        self.env = prepared_hdri(name, turn_deg)  # a path too: --eval-hdris build/sun_case.exr
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            self.env, _ = hdri.prepare(_path(name))
-            if turn_deg:  # the HDRI turned about +Z by whole texel columns
-                self.env = np.roll(self.env, round(turn_deg / 360 * self.env.shape[1]), axis=1)
             self.full = env_bake.bake_environment(self.env)
             self.lit = env_bake.bake_environment(self.env, config or lights_config())
         self.lights = light_shading.as_array(self.lit.lights)

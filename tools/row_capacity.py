@@ -33,7 +33,6 @@ import dataclasses
 import os
 import sys
 import time
-import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -45,8 +44,9 @@ from addon.core import lookup_mix as lm  # noqa: E402
 from addon.core import model, split_model  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri, kernels  # noqa: E402
+from addon.core.env import kernels  # noqa: E402
 from tools import fit_lookup_mix as fit  # noqa: E402
+from tools.beyond_split_sum import prepared_hdri  # noqa: E402
 
 KARIS = kernels.ggx
 
@@ -140,9 +140,7 @@ def residual_case(rough, name, size=32):
     """The residual of `name`'s default light extraction on the probe: a namespace with its
     lights-free bake (alone), the probe's pixels and frames, the exact single scatter (F = 1)
     of the residual (exact), E and the shipped residual table's mixture times E (table)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        env = hdri.prepare(fit._path(name))[0]
+    env = prepared_hdri(name)
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
     residual = env_bake.extract_lights(env, config).residual
     alone = env_bake.bake_terms(residual, dataclasses.replace(config, lights_max=0))

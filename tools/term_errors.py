@@ -32,7 +32,6 @@ import argparse
 import dataclasses
 import os
 import sys
-import warnings
 from fractions import Fraction
 
 import numpy as np
@@ -43,9 +42,8 @@ sys.path.insert(0, ROOT)
 from addon.core import light_shading, lookup_mix, model, node_images, split_model  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri  # noqa: E402
 from node_groups import _eval, imageworks_ibl  # noqa: E402
-from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from tools.beyond_split_sum import prepared_hdri  # noqa: E402
 
 #: (reflectivity, edge tint, albedo) of docs/accuracy.md's materials.
 MATERIALS = {
@@ -153,12 +151,7 @@ def main():
         "--turn", type=float, default=0.0, help="turn the HDRI about +Z by this many degrees"
     )
     args = ap.parse_args()
-    path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{args.hdri}.exr")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        env = hdri.prepare(path)[0]
-    if args.turn:  # whole texel columns, as tools/fit_lookup_mix.Scene turns its HDRIs
-        env = np.roll(env, round(args.turn / 360 * env.shape[1]), axis=1)
+    env = prepared_hdri(args.hdri, args.turn)
     extra = {} if args.far_height is None else {"specular_far_height": args.far_height}
     if args.free_rough is not None:
         extra["lights_free_rough"] = None if args.free_rough == "off" else float(args.free_rough)

@@ -18,35 +18,22 @@ import argparse
 import multiprocessing
 import os
 import sys
-import warnings
-
-import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri  # noqa: E402
 from tools import term_errors  # noqa: E402
-from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from tools.beyond_split_sum import prepared_hdri  # noqa: E402
 
 SIZE = 32
-
-
-def turned(name, turn_deg):
-    """The prepared HDRI turned about +Z by whole texel columns (tools/fit_lookup_mix.Scene)."""
-    path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        env = hdri.prepare(path)[0]
-    return np.roll(env, round(turn_deg / 360 * env.shape[1]), axis=1)
 
 
 def measure(job):
     """[(name, turn, rough, rel_l2, mre)] of one (HDRI, turn)."""
     name, turn, roughs, material = job
-    env = turned(name, turn)
+    env = prepared_hdri(name, turn)
     bake = env_bake.bake_terms(env, env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS))
     r, g, rho = term_errors.MATERIALS[material]
     out = []
