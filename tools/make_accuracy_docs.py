@@ -110,26 +110,51 @@ def default_lookup():
     return imageworks_ibl.DEFAULT_LOOKUP
 
 
+def code_state():
+    """ "commit <HEAD>", plus a note when addon/ or node_groups/ hold uncommitted changes: the
+    code a page measures. Read before measuring, since a commit made during an hour's run is
+    not the code that was measured."""
+    import subprocess
+
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+
+    commit = git("rev-parse", "--short", "HEAD")
+    dirty = git("status", "--porcelain", "--untracked-files=no", "addon", "node_groups")
+    return f"commit {commit}" + (
+        " with uncommitted changes in addon/ or node_groups/" if dirty else ""
+    )
+
+
+def worst(rows, field):
+    """The case of rows whose larger figure in `field` is largest, as a phrase."""
+    r = max(rows, key=lambda r: max(r[field]))
+    return f"{r['material']} rough {r['rough']:.2f} on {r['hdri']} ({_pct(r[field])})"
+
+
+def rung_findings(rows, rungs, scope=""):
+    """One generated sentence per rung of `rungs` (_bench_accuracy.RUNGS entries): the cases of
+    rows with both figures at most 3% and at most 1% (issue 4's goals), and the worst one."""
+    out = []
+    for field, _, head in rungs:
+        met3 = [r for r in rows if max(r[field]) <= 0.03]
+        met1 = [r for r in rows if max(r[field]) <= 0.01]
+        out.append(
+            f"- {head}: both figures at most 3%{scope} in {len(met3)} of "
+            f"{len(rows)} cases, at most 1% in {len(met1)}; worst {worst(rows, field)}."
+        )
+    return out
+
+
 def findings(group_rows, native_rows):
     """Generated sentences: issue 4's goal (default at most 3% on both figures, rough >= 0.2)."""
-
-    def worst(rows, field):
-        r = max(rows, key=lambda r: max(r[field]))
-        return f"{r['material']} rough {r['rough']:.2f} on {r['hdri']} ({_pct(r[field])})"
-
     sel = [r for r in group_rows if r["rough"] >= 0.2]
     out = ["### Findings (generated from the tables below)", ""]
     if sel:
         from addon.cli._bench_accuracy import RUNGS
 
         met_floor = [r for r in sel if max(r["floor"]) <= 0.03]
-        for field, _, head in RUNGS:
-            met3 = [r for r in sel if max(r[field]) <= 0.03]
-            met1 = [r for r in sel if max(r[field]) <= 0.01]
-            out.append(
-                f"- {head}: both figures at most 3% for rough >= 0.2 in {len(met3)} of "
-                f"{len(sel)} cases, at most 1% in {len(met1)}; worst {worst(sel, field)}."
-            )
+        out += rung_findings(sel, RUNGS, " for rough >= 0.2")
         out.append(
             f"- The split-sum floor (exact, along R) meets 3% in {len(met_floor)} of {len(sel)} "
             f"cases (worst {worst(sel, 'floor')}): a case it misses is out of reach of any "
@@ -195,6 +220,7 @@ def main(argv=None):
     os.chdir(ROOT)  # the reference cache lives in build/accuracy_cache
     hdris = [h.strip() for h in args.hdris.split(",") if h.strip()]
     native = tuple(h.strip() for h in args.native_hdris.split(",") if h.strip())
+    code = code_state()
     t0 = time.perf_counter()
     group_rows, native_rows, images = acc.measure(
         hdris, acc.ROUGH, native=native, progress=progress, keep=KEEP_GROUP + KEEP_NATIVE
@@ -210,14 +236,6 @@ def main(argv=None):
     if n_img:
         draw_native(n_img, os.path.join(args.img_dir, "accuracy_native.png"))
 
-    import subprocess
-
-    def git(*a):
-        r = subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True)
-        return r.stdout.strip()
-
-    commit = git("rev-parse", "--short", "HEAD")
-    dirty = git("status", "--porcelain", "--untracked-files=no", "addon", "node_groups")
     cmd = "nice .venv/bin/python tools/make_accuracy_docs.py"
     cmd += f" --hdris {','.join(hdris)} --native-hdris {','.join(native)}"
     lines = [
@@ -229,9 +247,7 @@ def main(argv=None):
         "cached). The same figures print with",
         "`.venv/bin/python -m addon bench accuracy`",
         "(forest, city, sunset; `--quick`: forest, gold and plastic, rough 0.2 and 1.0).",
-        f"Code: commit {commit}"
-        + (" with uncommitted changes in addon/ or node_groups/" if dirty else "")
-        + ".",
+        f"Code: {code}.",
         "",
         "Figures over the probe sphere's pixels without the outermost ring (issue 4):",
         "rel L2 = ||a - b|| / ||b|| and MRE = mean |a - b| / (|b| + 1e-3 mean b), in percent.",
