@@ -186,14 +186,14 @@ def test_the_most_lights_a_bake_makes_link_and_render_in_eevee():
 
     bake = lit_bake(rows=env_bake.MAX_LIGHT_ROWS)
     with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "probe_eevee_lights6.exr")
+        out = os.path.join(tmp, "probe_eevee_most_lights.exr")
         pixels, arrays, graph = probe.render_probe(
             bake, PARAMS, SIZE, "eevee", out, lookup="lights"
         )
     assert arrays["env:lights"].shape[1] == 3 * env_bake.MAX_LIGHT_ROWS
     want, core, _ = expected(arrays, graph, SIZE)
     rel = np.abs(pixels[core][:, :3] - want) / np.abs(want)
-    print("eevee 6 lights max rel", rel.max(), "mean rel", rel.mean())
+    print(f"eevee {env_bake.MAX_LIGHT_ROWS} lights max rel", rel.max(), "mean rel", rel.mean())
     slope = normal_slope(arrays, graph, core)
     assert (rel - (EEVEE_RTOL + NORMAL_ERR * slope[:, None])).max() < 0.0, rel.max()
 

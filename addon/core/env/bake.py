@@ -33,15 +33,15 @@ from . import lights as lights_mod
 #: beyond_split_sum.md). Rung 5 renders with OSL in Cycles (compat.OSL_LOOKUPS), whose SVM
 #: stack 4 lights overflowed already before the gates.
 DEFAULT_LIGHTS = 4
-#: What the schedule compares the lobe with (schedule_size, light_from_levels).
-#: luts/lookup_mix.json records the one its residual table was fitted with, and a test compares
-#: them.
 #: Rows of a bake's lights array at most (lights_max plus the sub-lights of splitting): the
 #: most the residual table was fitted with (4 + 4) and the frame-time bench measured
 #: (`python -m addon bench nodegroup --hdri courtyard.exr`). Eevee links more: with the
 #: groups' constants compiled in (blender/nodes._constant_inputs) 16 lights render; before
 #: that 5 overflowed its 64 KiB uniform block (66752 bytes; docs/node_group.md).
 MAX_LIGHT_ROWS = 8
+#: What the schedule compares the lobe with (schedule_size, light_from_levels).
+#: luts/lookup_mix.json records the one its residual table was fitted with, and a test compares
+#: them.
 SCHEDULE_SIZE = "area spread of a wider light, spread of a compact one"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
@@ -304,8 +304,8 @@ def extract_lights(image, config):
     widest = max(config.lights_max_spread_deg, config.lights_wide_deg)
     if config.lights_max > MAX_LIGHT_ROWS:
         raise ValueError(
-            f"lights_max must be at most {MAX_LIGHT_ROWS} (Eevee's uniform block holds the "
-            f"node constants of that many lights), got {config.lights_max}"
+            f"lights_max must be at most {MAX_LIGHT_ROWS} (the most lights the residual table "
+            f"was fitted with and the frame-time bench measured), got {config.lights_max}"
         )
     slots = min(int(config.lights_split_slots), MAX_LIGHT_ROWS - int(config.lights_max))
     return lights_mod.extract_lights(
