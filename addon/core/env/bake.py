@@ -24,8 +24,8 @@ import numpy as np
 
 from .. import exr, light_shading
 from . import bright as bright_mod
+from . import halos, kernels, prefilter
 from . import hdri as hdri_mod
-from . import kernels, prefilter
 from . import lights as lights_mod
 
 #: Lights a bake with extraction keeps (rung 5), as BEYOND_SPLIT_SUM.md: 4 against 3 measured
@@ -130,6 +130,9 @@ class EnvConfig:
     #: lights as sub-lights"). lights_split_slots 0: off.
     lights_split_deg: float = 4.0
     lights_split_slots: int = 4
+    #: Core and halo (halos.py): a light whose whitened kurtosis is above this is shaded as
+    #: its core and its halo, two lights, in the rows the split left (0: off).
+    lights_halo_kurtosis: float = halos.HALO_KURTOSIS
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
     #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
     #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
@@ -154,6 +157,8 @@ class EnvConfig:
             d["lights_grow_k"] = [float(g) for g in self.lights_grow_k]
         else:
             del d["lights_grow_k"]  # off: config hashes of earlier bakes stay valid
+        if not self.lights_halo_kurtosis:
+            del d["lights_halo_kurtosis"]  # off: config hashes of earlier bakes stay valid
         if not (self.lights_split_deg and self.lights_split_slots):
             del d["lights_split_deg"], d["lights_split_slots"]  # off: earlier hashes stay valid
         if self.specular_keep is not None:
@@ -300,7 +305,8 @@ def source_sha256(source):
 def extract_lights(image, config):
     """The light extraction (lights.extract_lights) a bake with ``config`` makes of a prepared
     image: up to lights_max regions above lights_k x the mean, of spread up to the larger of
-    lights_max_spread_deg and lights_wide_deg, grown by lights_grow_k."""
+    lights_max_spread_deg and lights_wide_deg, grown by lights_grow_k, split into sub-lights
+    (lights_split_deg, lights_split_slots) and into cores and halos (lights_halo_kurtosis)."""
     widest = max(config.lights_max_spread_deg, config.lights_wide_deg)
     if config.lights_max > MAX_LIGHT_ROWS:
         raise ValueError(
@@ -308,7 +314,7 @@ def extract_lights(image, config):
             f"was fitted with and the frame-time bench measured), got {config.lights_max}"
         )
     slots = min(int(config.lights_split_slots), MAX_LIGHT_ROWS - int(config.lights_max))
-    return lights_mod.extract_lights(
+    ext = lights_mod.extract_lights(
         image,
         config.lights_k,
         config.lights_max,
@@ -317,6 +323,7 @@ def extract_lights(image, config):
         split_deg=config.lights_split_deg,
         split_slots=slots,
     )
+    return halos.split_halos(ext, int(config.lights_max) + slots, config.lights_halo_kurtosis)
 
 
 def light_from_levels(spreads, level_rough, config=EnvConfig(), sizes=None):

@@ -1,0 +1,148 @@
+"""Core and halo: a light with a dim halo, shaded as two lights (issue 4, rung 5).
+
+The node group shades an extracted light (lights.py) as the uniform ellipse of its power's
+second moments (light_shading.ellipse_ndf), and a dim halo far out inflates them. studio.exr's
+main softbox is a uniform 3-degree disc for 90% of its power (power quantiles 1.46 / 2.11 /
+2.61 / 2.95 degrees at 25 / 50 / 75 / 90%; the disc's own 1.50 / 2.12 / 2.60 / 2.85) with 10%
+out to 7 degrees, so its RMS angle is 2.52 degrees, not the disc's 2.12: its ellipse is 19% too
+wide and its highlight too low. Turned 137.5 degrees about +Z, where that highlight sits at
+mu_o 0.53 and the ellipse stretches across by 1 / v.h, gold at rough 0.2 reads 14.19% relL2
+(docs/beyond_split_sum.md "Lights with a halo").
+
+The test: whitened by the moments about the light's direction (z = (p.a / sigma_a, p.b /
+sigma_b), p the texel's offset in the plane perpendicular to the direction, a the light's
+major axis, b = direction x a, sigma the RMS offsets along them), any uniform ellipse is a
+uniform disc of radius 2, whose kurtosis K = E|z|^4 / (E|z|^2)^2 under the power is 4/3
+(studio's softboxes 2.6 and 2.9, forest's sun 8.0). A light with K above ``kurtosis`` becomes
+two lights: its core, the texels within sqrt 2 x the power's median |z| (the radius of the
+uniform disc with that median), and its halo, the rest; each is a Light of its own texels
+(power, direction, spread, shape) scheduled as the whole light (Light.whole), so residual +
+lights = image still holds. They take the rows the extraction left, strongest light first.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from . import equirect
+from . import lights as lights_mod
+
+#: A light whose whitened kurtosis is above this is split (a uniform ellipse has 4/3).
+HALO_KURTOSIS = 2.0
+#: Lights of fewer texels stay whole: their moments say little about a profile.
+HALO_MIN_TEXELS = 16
+
+
+def _frame(light):
+    """(a, b): the light's major axis and direction x axis; any frame of the plane
+    perpendicular to the direction for a light without an axis."""
+    l = np.asarray(light.direction, np.float64)
+    a = np.asarray(light.axis, np.float64)
+    if not np.linalg.norm(a) > 0.5:
+        helper = np.array([0.0, 0.0, 1.0]) if abs(l[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        a = np.cross(helper, l)
+    a = a - (a @ l) * l
+    a /= np.linalg.norm(a)
+    return a, np.cross(l, a)
+
+
+def whitened_radii(light, excess, om, d):
+    """(on (H, W): texels of positive power, w (N,) their luminance power, |z|^2 (N,)) of a
+    light's excess image (H, W, 3) whitened about its direction (module docstring); None when a
+    moment vanishes (a line of texels, a single texel)."""
+    w = (np.asarray(excess, np.float64) @ lights_mod.LUMA) * om
+    on = w > 0
+    if not on.any():
+        return None
+    w, dirs = w[on], d[on]
+    a, b = _frame(light)
+    pa, pb = dirs @ a, dirs @ b
+    total = float(w.sum())
+    var_a, var_b = float(w @ (pa * pa)) / total, float(w @ (pb * pb)) / total
+    if not (var_a > 0 and var_b > 0):
+        return None
+    return on, w, pa * pa / var_a + pb * pb / var_b
+
+
+def whitened_profile(light, excess, om, d):
+    """(kurtosis, core radius) of a light's power in whitened offsets (module docstring);
+    (0, inf) when the moments are degenerate."""
+    got = whitened_radii(light, excess, om, d)
+    if got is None:
+        return 0.0, np.inf
+    _, w, r2 = got
+    total = float(w.sum())
+    kurtosis = float((w @ (r2 * r2)) / total / ((w @ r2) / total) ** 2)
+    order = np.argsort(r2)
+    median = r2[order][np.searchsorted(np.cumsum(w[order]) / total, 0.5)]
+    return kurtosis, float(np.sqrt(2.0 * median))
+
+
+def _part(mask, excess, om, d, peak_floor, whole):
+    """(Light, excess) of the texels ``mask`` of a light's excess image."""
+    part = excess * mask[..., None]
+    power, centroid, spread = lights_mod._region_stats(part, om, d)
+    direction = centroid / np.linalg.norm(centroid)
+    axis, aspect = lights_mod.light_shape(part, om, d, direction)
+    lum = part @ lights_mod.LUMA
+    light = lights_mod.Light(
+        direction=direction,
+        solid_angle=float(om[mask].sum()),
+        power=power,
+        n_texels=int(mask.sum()),
+        peak_luminance=float(lum[mask].max()) + peak_floor,
+        spread=spread,
+        axis=axis,
+        aspect=aspect,
+        whole=whole,
+    )
+    return light, part
+
+
+def core_and_halo(light, excess, om, d, kurtosis=HALO_KURTOSIS, min_texels=HALO_MIN_TEXELS):
+    """[(core, its excess), (halo, its excess)] of a light whose whitened kurtosis is above
+    ``kurtosis``, or [(light, excess)] when it is not, has fewer than ``min_texels`` texels or
+    a part would be empty. The excesses sum to ``excess``."""
+    if light.n_texels < min_texels:
+        return [(light, excess)]
+    kurt, radius = whitened_profile(light, excess, om, d)
+    if not kurt > kurtosis:
+        return [(light, excess)]
+    on, _, r2 = whitened_radii(light, excess, om, d)
+    core = np.zeros(on.shape, dtype=bool)
+    core[on] = r2 <= radius * radius
+    halo = on & ~core
+    if not core.any() or not halo.any():
+        return [(light, excess)]
+    excess = np.asarray(excess, np.float64)
+    floor = light.peak_luminance - float((excess @ lights_mod.LUMA).max())  # its excess's floor
+    whole = light.whole if light.whole is not None else light
+    return [_part(m, excess, om, d, floor, whole) for m in (core, halo)]
+
+
+def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS):
+    """The LightExtraction with each heavy-tailed light as its core and halo (core_and_halo),
+    strongest first, while the lights fit in ``rows`` (the same object when none is split);
+    the residual is unchanged."""
+    if not kurtosis >= 0:
+        raise ValueError(f"the halo kurtosis must be >= 0 (0: off), got {kurtosis}")
+    lights, excess = list(extraction.lights), list(extraction.excess)
+    if not (kurtosis > 0 and lights):
+        return extraction
+    h, w = extraction.residual.shape[:2]
+    om, d = equirect.solid_angles(h, w), equirect.directions(h, w)
+    left = int(rows) - len(lights)
+    out = []
+    for light, ex in zip(lights, excess, strict=True):
+        got = core_and_halo(light, ex, om, d, kurtosis) if left > 0 else [(light, ex)]
+        left -= len(got) - 1
+        out.extend(got)
+    if len(out) == len(lights):
+        return extraction  # no light split
+    return dataclasses.replace(
+        extraction,
+        lights=[p[0] for p in out],
+        excess=[np.asarray(p[1], np.float32) for p in out],
+    )
