@@ -132,3 +132,18 @@ def test_the_bake_splits_halos_by_default_in_the_rows_left():
     off = dataclasses.replace(cfg, lights_halo_kurtosis=0.0)
     assert len(bake.extract_lights(_haloed_softbox(), off).lights) == 1
     assert "lights_halo_kurtosis" not in off.to_json() and "lights_halo_kurtosis" in cfg.to_json()
+
+
+def test_the_bake_leaves_compact_lights_whole():
+    """A compact light (spread at most EnvConfig.lights_max_spread_deg) stays one light
+    however heavy its tail: a 1-degree disc with a glow out to 2.5 degrees."""
+    from addon.core.env import bake
+
+    sun = _haloed_softbox(halo=1.0, core_deg=1.0, halo_deg=2.5)
+    cfg = bake.EnvConfig(lights_max=1)
+    ext = lights.extract_lights(sun, max_lights=1)
+    (light,) = ext.lights
+    assert math.degrees(light.spread) < cfg.lights_max_spread_deg
+    assert halos.whitened_profile(light, ext.excess[0], OM, D)[0] > halos.HALO_KURTOSIS
+    assert len(halos.split_halos(ext, 2).lights) == 2  # without the bake's min_spread
+    assert len(bake.extract_lights(sun, cfg).lights) == 1

@@ -566,7 +566,9 @@ def main():
     meta = {
         "grazing_report": grazing_report,
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py"
-        + (" --refine-only" if args.refine_only else ""),
+        + (" --refine-only" if args.refine_only else "")
+        + (f" --turns {args.turns}" if args.turns else ""),
+        "train_turns_deg": list(turns),
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
         "train_hdris": list(TRAIN),
         "test_hdris": list(TEST),

@@ -15,6 +15,7 @@ probe_reference.render_exact), and the largest figure over the turns.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing
 import os
 import sys
@@ -32,9 +33,12 @@ SIZE = 32
 
 def measure(job):
     """[(name, turn, rough, rel_l2, mre)] of one (HDRI, turn)."""
-    name, turn, roughs, material = job
+    name, turn, roughs, material, halo = job
     env = prepared_hdri(name, turn)
-    bake = env_bake.bake_terms(env, env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS))
+    config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
+    if halo is not None:
+        config = dataclasses.replace(config, lights_halo_kurtosis=halo)
+    bake = env_bake.bake_terms(env, config)
     r, g, rho = term_errors.MATERIALS[material]
     out = []
     for rough in roughs:
@@ -52,11 +56,17 @@ def main():
     ap.add_argument("--rough", default="0.2,0.3,0.5")
     ap.add_argument("--material", default="gold", choices=sorted(term_errors.MATERIALS))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument(
+        "--halo-kurtosis",
+        type=float,
+        default=None,
+        help="EnvConfig.lights_halo_kurtosis (0: no core and halo; env/halos.py)",
+    )
     args = ap.parse_args()
     turns = [float(t) for t in args.turns.split(",")]
     roughs = [float(x) for x in args.rough.split(",")]
     names = args.hdris.split(",")
-    jobs = [(n, t, roughs, args.material) for n in names for t in turns]
+    jobs = [(n, t, roughs, args.material, args.halo_kurtosis) for n in names for t in turns]
     with multiprocessing.Pool(args.jobs) as pool:
         rows = [row for part in pool.map(measure, jobs, chunksize=1) for row in part]
     print(f"{args.material}, default rung, numpy, {SIZE} px: relL2 / MRE (%) per turn (degrees)\n")

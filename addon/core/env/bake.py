@@ -130,8 +130,9 @@ class EnvConfig:
     #: lights as sub-lights"). lights_split_slots 0: off.
     lights_split_deg: float = 4.0
     lights_split_slots: int = 4
-    #: Core and halo (halos.py): a light whose whitened kurtosis is above this is shaded as
-    #: its core and its halo, two lights, in the rows the split left (0: off).
+    #: Core and halo (halos.py): a wider light (spread above lights_max_spread_deg) whose
+    #: whitened kurtosis is above this is shaded as its core and its halo, two lights, in the
+    #: rows the split left (0: off).
     lights_halo_kurtosis: float = halos.HALO_KURTOSIS
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
     #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
@@ -323,7 +324,9 @@ def extract_lights(image, config):
         split_deg=config.lights_split_deg,
         split_slots=slots,
     )
-    return halos.split_halos(ext, int(config.lights_max) + slots, config.lights_halo_kurtosis)
+    rows = int(config.lights_max) + slots
+    compact = np.radians(config.lights_max_spread_deg)
+    return halos.split_halos(ext, rows, config.lights_halo_kurtosis, min_spread=compact)
 
 
 def light_from_levels(spreads, level_rough, config=EnvConfig(), sizes=None):

@@ -13,11 +13,17 @@ The test: whitened by the moments about the light's direction (z = (p.a / sigma_
 sigma_b), p the texel's offset in the plane perpendicular to the direction, a the light's
 major axis, b = direction x a, sigma the RMS offsets along them), any uniform ellipse is a
 uniform disc of radius 2, whose kurtosis K = E|z|^4 / (E|z|^2)^2 under the power is 4/3
-(studio's softboxes 2.6 and 2.9, forest's sun 8.0). A light with K above ``kurtosis`` becomes
+(studio's softboxes 2.9 and 2.6). A light with K above ``kurtosis`` becomes
 two lights: its core, the texels within sqrt 2 x the power's median |z| (the radius of the
 uniform disc with that median), and its halo, the rest; each is a Light of its own texels
 (power, direction, spread, shape) scheduled as the whole light (Light.whole), so residual +
 lights = image still holds. They take the rows the extraction left, strongest light first.
+
+Only wide lights (the bake passes min_spread = EnvConfig.lights_max_spread_deg, 1 degree): a
+compact light is far narrower than the lobes it is shaded for from rough 0.2. Split or not,
+city's sun (kurtosis 8.0) and night's and sunset's lights (2.4-64) move the default rung's gold
+at rough 0.2, 0.3 and 0.5 by at most 0.005 points, sunrise's sun (64) by 0.03-0.33 (turn 0 and
+137.5; tools/turn_sweep.py), while night's bake would take 8 light rows instead of 4.
 """
 
 from __future__ import annotations
@@ -122,10 +128,10 @@ def core_and_halo(light, excess, om, d, kurtosis=HALO_KURTOSIS, min_texels=HALO_
     return [_part(m, excess, om, d, floor, whole) for m in (core, halo)]
 
 
-def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS):
-    """The LightExtraction with each heavy-tailed light as its core and halo (core_and_halo),
-    strongest first, while the lights fit in ``rows`` (the same object when none is split);
-    the residual is unchanged."""
+def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS, min_spread=0.0):
+    """The LightExtraction with each heavy-tailed light of spread above ``min_spread`` (radians)
+    as its core and halo (core_and_halo), strongest first, while the lights fit in ``rows``
+    (the same object when none is split); the residual is unchanged."""
     if not kurtosis >= 0:
         raise ValueError(f"the halo kurtosis must be >= 0 (0: off), got {kurtosis}")
     lights, excess = list(extraction.lights), list(extraction.excess)
@@ -136,7 +142,8 @@ def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS):
     left = int(rows) - len(lights)
     out = []
     for light, ex in zip(lights, excess, strict=True):
-        got = core_and_halo(light, ex, om, d, kurtosis) if left > 0 else [(light, ex)]
+        wide = light.spread > min_spread
+        got = core_and_halo(light, ex, om, d, kurtosis) if left > 0 and wide else [(light, ex)]
         left -= len(got) - 1
         out.extend(got)
     if len(out) == len(lights):
