@@ -32,6 +32,24 @@ KEEP_GROUP = (
 KEEP_NATIVE = (("forest", "metallic gold", 0.2), ("forest", "principled plastic", 0.6))
 
 
+def turns_note():
+    """The shipped table's training turns besides 0 (lookup_mix.json's train_turns_deg) as a
+    parenthesis: " (each also turned about +Z by 60, 180 and 300 degrees)"; "" for a table
+    fitted at turn 0 only."""
+    import json
+
+    from addon.core import lookup_mix
+    from addon.core.luts import default_lut_dir
+
+    with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
+        turns = [t for t in json.load(f).get("train_turns_deg", [0.0]) if t]
+    if not turns:
+        return ""
+    words = [f"{t:g}" for t in turns]
+    text = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
+    return f" (each also turned about +Z by {text} degrees)"
+
+
 def tone(x, scale):
     from addon.cli.gallery import to_srgb8
 
@@ -268,13 +286,15 @@ def main(argv=None):
         "(`node_groups/imageworks_ibl.LOOKUPS`; `probe --lookup`): rung 1 (`reflection`, the",
         "talk), rung 2 (`dominant`), rung 4 (`fitted`: six lookups per table row fitted",
         "offline, `addon/core/lookup_mix.py`) and rung 5 (`lights`: up to 4 bright regions",
-        "extracted by the bake, the strongest wide ones split into sub-lights (6 lights at",
-        "most), shaded with the exact BRDF, each gated by roughness, plus the residual's",
+        "extracted by the bake, the strongest wide ones split into sub-lights and wide ones",
+        "with a dim halo into core and halo (`addon/core/env/halos.py`; 8 lights at most),",
+        "shaded with the exact BRDF, each gated by roughness, plus the residual's",
         "fitted lookups; docs/beyond_split_sum.md); the default",
         f'is `DEFAULT_LOOKUP = "{default_lookup()}"`. Rung 1 minus the floor is the',
         "implementation's own error (tables, texture precision, the bake's resolution). The",
         "fitted tables were fitted",
-        "on courtyard, interior, night, studio and sunrise only: forest, city and sunset here",
+        f"on courtyard, interior, night, studio and sunrise only{turns_note()}: forest, city",
+        "and sunset here",
         "are held out (`tools/fit_lookup_mix.py`).",
         "",
         "Materials: gold and copper are the presets (`addon/presets/materials.json`), plastic is",
