@@ -27,10 +27,10 @@ def _bundled(name):
 
 
 def test_the_default_meets_the_goal_on_studio_gold_at_rough_0_2():
-    """Studio gold at rough 0.2, 32 px: within the issue's 3% on both figures (2.31 / 2.01%
-    relL2 / MRE). Scheduled by their spread, studio's strip light stayed in the levels that row
-    0.2's lookups read, and the MRE was 3.32% (docs/beyond_split_sum.md "Scheduling lights by
-    their area")."""
+    """Studio gold at rough 0.2, 32 px: within the issue's 3% on both figures (0.92 / 1.95%
+    relL2 / MRE; 2.31 / 2.01% before the softboxes were split into core and halo). Scheduled by
+    their spread, studio's strip light stayed in the levels that row 0.2's lookups read, and
+    the MRE was 3.32% (docs/beyond_split_sum.md "Scheduling lights by their area")."""
     env = _bundled("studio")
     b = bake.bake_terms(env, bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS))
     r, g, rho = MATERIALS["gold"]
@@ -38,3 +38,25 @@ def test_the_default_meets_the_goal_on_studio_gold_at_rough_0_2():
     got = sum(term_images(b, 32, 0.2, "gold").values())
     rel, mre = pr.metrics(got, ref)
     assert np.isfinite(rel) and rel < 0.03 and mre < 0.03, (rel, mre)
+
+
+def test_core_and_halo_keep_studio_turned_within_the_goal():
+    """Studio turned 137.5 degrees about +Z (its largest softbox's highlight at mu_o 0.53), gold
+    at rough 0.2, 32 px: 2.97 / 1.91% with the softboxes as core and halo, 14.19 / 2.00% as
+    whole lights (env/halos.py; docs/beyond_split_sum.md "Lights with a halo")."""
+    import dataclasses
+
+    from tools.beyond_split_sum import prepared_hdri
+
+    _bundled("studio")  # skips without the bundled HDRIs
+    env = prepared_hdri("studio", 137.5)
+    r, g, rho = MATERIALS["gold"]
+    ref, _ = pr.render_exact(env, 32, 0.2, r, g, rho)
+    config = bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS)
+    figures = {}
+    for halo in (config.lights_halo_kurtosis, 0.0):
+        b = bake.bake_terms(env, dataclasses.replace(config, lights_halo_kurtosis=halo))
+        figures[halo] = pr.metrics(sum(term_images(b, 32, 0.2, "gold").values()), ref)
+    rel, mre = figures[config.lights_halo_kurtosis]
+    assert rel < 0.03 and mre < 0.03, figures
+    assert figures[0.0][0] > 0.1, figures  # the whole softboxes' ellipses: the test can fail
