@@ -147,3 +147,6 @@ def test_the_bake_leaves_compact_lights_whole():
     assert halos.whitened_profile(light, ext.excess[0], OM, D)[0] > halos.HALO_KURTOSIS
     assert len(halos.split_halos(ext, 2).lights) == 2  # without the bake's min_spread
     assert len(bake.extract_lights(sun, cfg).lights) == 1
+    every = dataclasses.replace(cfg, lights_halo_min_deg=0.0)  # studies: compact ones too
+    assert len(bake.extract_lights(sun, every).lights) == 2
+    assert "lights_halo_min_deg" in every.to_json() and "lights_halo_min_deg" not in cfg.to_json()

@@ -33,11 +33,13 @@ SIZE = 32
 
 def measure(job):
     """[(name, turn, rough, rel_l2, mre)] of one (HDRI, turn)."""
-    name, turn, roughs, material, halo = job
+    name, turn, roughs, material, halo, halo_min = job
     env = prepared_hdri(name, turn)
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
     if halo is not None:
         config = dataclasses.replace(config, lights_halo_kurtosis=halo)
+    if halo_min is not None:
+        config = dataclasses.replace(config, lights_halo_min_deg=halo_min)
     bake = env_bake.bake_terms(env, config)
     r, g, rho = term_errors.MATERIALS[material]
     out = []
@@ -62,11 +64,18 @@ def main():
         default=None,
         help="EnvConfig.lights_halo_kurtosis (0: no core and halo; env/halos.py)",
     )
+    ap.add_argument(
+        "--halo-min-deg",
+        type=float,
+        default=None,
+        help="EnvConfig.lights_halo_min_deg (0: compact lights split too)",
+    )
     args = ap.parse_args()
     turns = [float(t) for t in args.turns.split(",")]
     roughs = [float(x) for x in args.rough.split(",")]
     names = args.hdris.split(",")
-    jobs = [(n, t, roughs, args.material, args.halo_kurtosis) for n in names for t in turns]
+    halo = (args.halo_kurtosis, args.halo_min_deg)
+    jobs = [(n, t, roughs, args.material, *halo) for n in names for t in turns]
     with multiprocessing.Pool(args.jobs) as pool:
         rows = [row for part in pool.map(measure, jobs, chunksize=1) for row in part]
     print(f"{args.material}, default rung, numpy, {SIZE} px: relL2 / MRE (%) per turn (degrees)\n")

@@ -134,6 +134,9 @@ class EnvConfig:
     #: whitened kurtosis is above this is shaded as its core and its halo, two lights, in the
     #: rows the split left (0: off).
     lights_halo_kurtosis: float = halos.HALO_KURTOSIS
+    #: The spread (degrees) a light must exceed to be split into core and halo; None: the
+    #: compact lights' bound, lights_max_spread_deg (studies: 0 splits compact lights too).
+    lights_halo_min_deg: float | None = None
     #: Roughness from which rung 5's table rows read light-free copies of the levels and shade
     #: every light exactly (EnvBake.specular_free; None: off). The schedule above serves a
     #: level's own roughness, but a rough pixel's narrow lookups read sharp levels that keep
@@ -160,6 +163,8 @@ class EnvConfig:
             del d["lights_grow_k"]  # off: config hashes of earlier bakes stay valid
         if not self.lights_halo_kurtosis:
             del d["lights_halo_kurtosis"]  # off: config hashes of earlier bakes stay valid
+        if self.lights_halo_min_deg is None:
+            del d["lights_halo_min_deg"]  # the default: the hashes of the default stay
         if not (self.lights_split_deg and self.lights_split_slots):
             del d["lights_split_deg"], d["lights_split_slots"]  # off: earlier hashes stay valid
         if self.specular_keep is not None:
@@ -325,8 +330,9 @@ def extract_lights(image, config):
         split_slots=slots,
     )
     rows = int(config.lights_max) + slots
-    compact = np.radians(config.lights_max_spread_deg)
-    return halos.split_halos(ext, rows, config.lights_halo_kurtosis, min_spread=compact)
+    least = config.lights_halo_min_deg
+    least = np.radians(config.lights_max_spread_deg if least is None else least)
+    return halos.split_halos(ext, rows, config.lights_halo_kurtosis, min_spread=least)
 
 
 def light_from_levels(spreads, level_rough, config=EnvConfig(), sizes=None):

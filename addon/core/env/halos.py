@@ -22,8 +22,9 @@ lights = image still holds. They take the rows the extraction left, strongest li
 Only wide lights (the bake passes min_spread = EnvConfig.lights_max_spread_deg, 1 degree): a
 compact light is far narrower than the lobes it is shaded for from rough 0.2. Split or not,
 city's sun (kurtosis 8.0) and night's and sunset's lights (2.4-64) move the default rung's gold
-at rough 0.2, 0.3 and 0.5 by at most 0.005 points, sunrise's sun (64) by 0.03-0.33 (turn 0 and
-137.5; tools/turn_sweep.py), while night's bake would take 8 light rows instead of 4.
+at rough 0.2, 0.3 and 0.5 by at most 0.005 points, sunrise's sun (64) by 0.03-0.33 (turns 0
+and 137.5; `tools/turn_sweep.py --turns 0,137.5 --halo-min-deg 0` against the default), while
+night's bake would take 8 light rows instead of 4.
 """
 
 from __future__ import annotations
