@@ -588,6 +588,8 @@ def main():
                 "split_deg",
                 "split_slots",
                 "free_rough",
+                "halo_kurtosis",
+                "halo_min_deg",
             )
         }
         | {"schedule_size": env_bake.SCHEDULE_SIZE},
