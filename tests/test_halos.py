@@ -89,28 +89,15 @@ def test_core_and_halo_shade_a_haloed_softbox_that_one_ellipse_cannot():
     (v.h 0.5, where the ellipse stretches across), against the light model of the whole light
     and of its core and halo: relL2 at rough 0.15 / 0.2 18.0 / 6.6% for one ellipse, 0.5 / 1.0%
     for the two (measured); at 0.3 both 0.5-0.6%."""
-    from addon.core import light_shading
-    from addon.core import probe_reference as pr
+    from addon.core.light_shading import lights_array
+    from tools.light_shapes import model_error
 
     whole = lights.extract_lights(_haloed_softbox(centre=(-0.87, 0.5, 0.0)))
     split = _split(whole, 2)
     assert len(split.lights) == 2
-    size = 24
-    normals, rows, cols, _ = pr.probe_pixels(size)
-    view = np.broadcast_to(pr.VIEW, normals.shape)
-    ones = np.ones(3)
-
-    def image(x):
-        return pr._image(x, rows, cols, size)
-
-    def shaded(ext, rough):
-        arr = light_shading.lights_array(ext.lights, len(ext.lights))
-        return image(light_shading.shade(arr, normals, view, rough, ones, ones))
-
     for rough, one_above, two_below in ((0.15, 0.15, 0.01), (0.2, 0.05, 0.015), (0.3, 0, 0.01)):
-        exact = image(pr.single_scatter(whole.excess[0], normals, rough, ones, ones))
-        one = pr.metrics(shaded(whole, rough), exact)[0]
-        two = pr.metrics(shaded(split, rough), exact)[0]
+        one = model_error(lights_array(whole.lights, 1), whole.excess[0], 24, rough)
+        two = model_error(lights_array(split.lights, 2), whole.excess[0], 24, rough)
         print(f"rough {rough}: one ellipse {100 * one:.1f}%, core and halo {100 * two:.1f}%")
         assert one > one_above and two < two_below
 

@@ -300,35 +300,17 @@ def test_sub_lights_shade_an_arch_that_one_ellipse_cannot():
     """The arch's exact single scatter (F = 1) on the 24 px probe against the light model of
     the whole arch as one uniform ellipse (its moments) and as 5 sub-lights: relL2 49.3 / 20.4%
     against 2.6 / 0.5% at rough 0.2 / 0.3 (measured)."""
-    from addon.core import light_shading
-    from addon.core import probe_reference as pr
+    from addon.core.light_shading import lights_array
+    from tools.light_shapes import model_error
 
     img = _arch()
     whole = lights.extract_lights(img)
     split = lights.extract_lights(img, split_deg=4.0, split_slots=4)
-    size = 24
-    normals, rows, cols, _ = pr.probe_pixels(size)
-    view = np.broadcast_to(pr.VIEW, normals.shape)
-    ones = np.ones(3)
-
-    def image(x):
-        return pr._image(x, rows, cols, size)
-
     for rough, one_at_least, split_at_most in ((0.2, 0.4, 0.03), (0.3, 0.15, 0.01)):
-        exact = image(pr.single_scatter(whole.excess[0], normals, rough, ones, ones))
-        one = light_shading.shade(
-            light_shading.lights_array(whole.lights, 1), normals, view, rough, ones, ones
-        )
-        subs = light_shading.shade(
-            light_shading.lights_array(split.lights, len(split.lights)),
-            normals,
-            view,
-            rough,
-            ones,
-            ones,
-        )
-        assert pr.metrics(image(one), exact)[0] > one_at_least
-        assert pr.metrics(image(subs), exact)[0] < split_at_most
+        one = model_error(lights_array(whole.lights, 1), whole.excess[0], 24, rough)
+        rows = lights_array(split.lights, len(split.lights))
+        subs = model_error(rows, whole.excess[0], 24, rough)
+        assert one > one_at_least and subs < split_at_most, (rough, one, subs)
 
 
 def test_slots_go_to_the_strongest_wide_light_and_never_to_a_compact_one():

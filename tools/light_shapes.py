@@ -43,6 +43,17 @@ from tools.beyond_split_sum import bundled_hdris  # noqa: E402
 from tools.term_errors import MATERIALS  # noqa: E402
 
 
+def model_error(lights, excess, size, rough, r=(1.0, 1.0, 1.0), g=(1.0, 1.0, 1.0)):
+    """relL2 over the size px probe of the light model (light_shading.shade, no gates) of
+    ``lights`` (a lights array) against the exact single scatter of the excess radiance (H, W,
+    3) it models; r, g: Gulbrandsen's reflectivity and edge tint (default F = 1)."""
+    normals, rows, cols, _ = pr.probe_pixels(size)
+    view = np.broadcast_to(pr.VIEW, normals.shape)
+    exact = pr._image(pr.single_scatter(excess, normals, rough, r, g), rows, cols, size)
+    got = light_shading.shade(lights, normals, view, rough, r, g)
+    return pr.metrics(pr._image(got, rows, cols, size), exact)[0]
+
+
 def shape_errors(light_row, excess, size, rough, material="gold"):
     """(round, shaped) relL2 of one light's model (a lights-array row) against the exact single
     scatter of its excess radiance (H, W, 3)."""

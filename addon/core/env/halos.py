@@ -87,27 +87,6 @@ def whitened_profile(light, excess, om, d):
     return kurtosis, float(np.sqrt(2.0 * median))
 
 
-def _part(mask, excess, om, d, peak_floor, whole):
-    """(Light, excess) of the texels ``mask`` of a light's excess image."""
-    part = excess * mask[..., None]
-    power, centroid, spread = lights_mod._region_stats(part, om, d)
-    direction = centroid / np.linalg.norm(centroid)
-    axis, aspect = lights_mod.light_shape(part, om, d, direction)
-    lum = part @ lights_mod.LUMA
-    light = lights_mod.Light(
-        direction=direction,
-        solid_angle=float(om[mask].sum()),
-        power=power,
-        n_texels=int(mask.sum()),
-        peak_luminance=float(lum[mask].max()) + peak_floor,
-        spread=spread,
-        axis=axis,
-        aspect=aspect,
-        whole=whole,
-    )
-    return light, part
-
-
 def core_and_halo(light, excess, om, d, kurtosis=HALO_KURTOSIS, min_texels=HALO_MIN_TEXELS):
     """[(core, its excess), (halo, its excess)] of a light whose whitened kurtosis is above
     ``kurtosis``, or [(light, excess)] when it is not, has fewer than ``min_texels`` texels or
@@ -126,7 +105,7 @@ def core_and_halo(light, excess, om, d, kurtosis=HALO_KURTOSIS, min_texels=HALO_
     excess = np.asarray(excess, np.float64)
     floor = light.peak_luminance - float((excess @ lights_mod.LUMA).max())  # its excess's floor
     whole = light.whole if light.whole is not None else light
-    return [_part(m, excess, om, d, floor, whole) for m in (core, halo)]
+    return [lights_mod.part_light(excess, m, om, d, floor, whole) for m in (core, halo)]
 
 
 def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS, min_spread=0.0):

@@ -334,24 +334,31 @@ def split_light(light, excess, om, d, m):
         mask[on[labels == c]] = True
         if not mask.any():
             continue
-        mask = mask.reshape(w.shape)
-        part = excess * mask[..., None]
-        power, centroid, spread = _region_stats(part, om, d)
-        direction = centroid / np.linalg.norm(centroid)
-        axis, aspect = light_shape(part, om, d, direction)
-        sub = Light(
-            direction=direction,
-            solid_angle=float(om[mask].sum()),
-            power=power,
-            n_texels=int(mask.sum()),
-            peak_luminance=float(lum_all[mask].max()) + floor,
-            spread=spread,
-            axis=axis,
-            aspect=aspect,
-            whole=light,
-        )
-        out.append((sub, part))
+        out.append(part_light(excess, mask.reshape(w.shape), om, d, floor, light))
     return out
+
+
+def part_light(excess, mask, om, d, floor, whole):
+    """(Light, its excess) of the texels ``mask`` (H, W) of the light ``whole``'s excess image:
+    the power, direction, spread and shape of those texels, its peak luminance their excess's
+    peak + ``floor`` (the luminance the excess is over). Sub-lights (split_light) and the
+    cores and halos of halos.py."""
+    part = excess * mask[..., None]
+    power, centroid, spread = _region_stats(part, om, d)
+    direction = centroid / np.linalg.norm(centroid)
+    axis, aspect = light_shape(part, om, d, direction)
+    light = Light(
+        direction=direction,
+        solid_angle=float(om[mask].sum()),
+        power=power,
+        n_texels=int(mask.sum()),
+        peak_luminance=float((part @ LUMA)[mask].max()) + floor,
+        spread=spread,
+        axis=axis,
+        aspect=aspect,
+        whole=whole,
+    )
+    return light, part
 
 
 def split_counts(lights, split_deg, slots):
