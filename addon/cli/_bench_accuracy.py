@@ -88,7 +88,7 @@ REFERENCE_MODULES = (
     "ggx",
     "kulla_conty",
     "env/equirect",
-    "env/lights",  # LUMA, the hot texels' luminance
+    "env/luma",  # LUMA, the hot texels' luminance (env/lights.py is not the reference's)
     "fresnel",
     "model",
     "quadrature",

@@ -31,7 +31,7 @@ import numpy as np
 from . import ggx
 from . import kulla_conty as kc
 from .env import equirect
-from .env.lights import LUMA
+from .env.luma import LUMA
 from .fresnel import fresnel_artistic
 from .model import Lobes
 from .quadrature import gauss_legendre, seeded_rng
@@ -88,7 +88,7 @@ HOT_MAX = 1500
 
 
 def luminance(env):
-    """Rec. 709 luminance (H, W) float64 of an RGB(A) environment (env/lights.LUMA)."""
+    """Rec. 709 luminance (H, W) float64 of an RGB(A) environment (env/luma.LUMA)."""
     return env[..., :3].astype(np.float64) @ LUMA
 
 

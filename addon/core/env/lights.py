@@ -56,9 +56,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import equirect
+from .luma import LUMA
 
-#: Rec. 709 luminance weights.
-LUMA = np.array([0.2126, 0.7152, 0.0722])
 DEFAULT_K = 10.0
 DEFAULT_MAX_LIGHTS = 4
 #: Splitting (module docstring, step 7): at most this many Lloyd steps of the k-means.
