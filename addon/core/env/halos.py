@@ -48,8 +48,7 @@ def _frame(light):
     l = np.asarray(light.direction, np.float64)
     a = np.asarray(light.axis, np.float64)
     if not np.linalg.norm(a) > 0.5:
-        helper = np.array([0.0, 0.0, 1.0]) if abs(l[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-        a = np.cross(helper, l)
+        a = lights_mod.tangent_frame(l)[0]
     a = a - (a @ l) * l
     a /= np.linalg.norm(a)
     return a, np.cross(l, a)
@@ -77,9 +76,11 @@ def whitened_profile(light, excess, om, d):
     """(kurtosis, core radius) of a light's power in whitened offsets (module docstring);
     (0, inf) when the moments are degenerate."""
     got = whitened_radii(light, excess, om, d)
-    if got is None:
-        return 0.0, np.inf
-    _, w, r2 = got
+    return (0.0, np.inf) if got is None else _profile(got[1], got[2])
+
+
+def _profile(w, r2):
+    """(kurtosis, core radius) of whitened squared radii r2 under the power w."""
     total = float(w.sum())
     kurtosis = float((w @ (r2 * r2)) / total / ((w @ r2) / total) ** 2)
     order = np.argsort(r2)
@@ -91,12 +92,13 @@ def core_and_halo(light, excess, om, d, kurtosis=HALO_KURTOSIS, min_texels=HALO_
     """[(core, its excess), (halo, its excess)] of a light whose whitened kurtosis is above
     ``kurtosis``, or [(light, excess)] when it is not, has fewer than ``min_texels`` texels or
     a part would be empty. The excesses sum to ``excess``."""
-    if light.n_texels < min_texels:
+    got = whitened_radii(light, excess, om, d) if light.n_texels >= min_texels else None
+    if got is None:
         return [(light, excess)]
-    kurt, radius = whitened_profile(light, excess, om, d)
+    on, w, r2 = got
+    kurt, radius = _profile(w, r2)
     if not kurt > kurtosis:
         return [(light, excess)]
-    on, _, r2 = whitened_radii(light, excess, om, d)
     core = np.zeros(on.shape, dtype=bool)
     core[on] = r2 <= radius * radius
     halo = on & ~core
@@ -115,8 +117,8 @@ def split_halos(extraction, rows, kurtosis=HALO_KURTOSIS, min_spread=0.0):
     if not kurtosis >= 0:
         raise ValueError(f"the halo kurtosis must be >= 0 (0: off), got {kurtosis}")
     lights, excess = list(extraction.lights), list(extraction.excess)
-    if not (kurtosis > 0 and lights):
-        return extraction
+    if not (kurtosis > 0 and any(light.spread > min_spread for light in lights)):
+        return extraction  # off, or no light wide enough (night's compact lights: no work)
     h, w = extraction.residual.shape[:2]
     om, d = equirect.solid_angles(h, w), equirect.directions(h, w)
     left = int(rows) - len(lights)

@@ -249,6 +249,16 @@ def _region_stats(excess, om, d):
     return ex_om.sum(axis=(0, 1)), centroid, float(np.sqrt(2.0 * (1.0 - mean_cos)))
 
 
+def tangent_frame(direction):
+    """(t1, t2): unit vectors that make a right-handed frame with the unit ``direction``, t1
+    perpendicular to +Z (to +X near the poles)."""
+    l = np.asarray(direction, np.float64)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(l[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = np.cross(helper, l)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(l, t1)
+
+
 def light_shape(excess, om, d, direction):
     """(axis (3,), aspect) of an excess image (H, W, 3) about the unit ``direction`` (step 4b):
     axis the major axis of the luminance power's second moments in the plane perpendicular to
@@ -257,11 +267,7 @@ def light_shape(excess, om, d, direction):
     w = (excess @ LUMA) * om
     on = w > 0
     w, dirs = w[on], d[on]
-    l = np.asarray(direction, np.float64)
-    helper = np.array([0.0, 0.0, 1.0]) if abs(l[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    t1 = np.cross(helper, l)
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(l, t1)
+    t1, t2 = tangent_frame(direction)
     p = np.stack([dirs @ t1, dirs @ t2], axis=-1)
     total = float(w.sum())
     if total <= 0:
