@@ -26,9 +26,9 @@ relL2 (%) shaped and round at rough 0.1 / 0.2 / 0.3, mu_o 0.25 / 0.5 / 0.95, its
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
-import warnings
 
 import numpy as np
 
@@ -38,8 +38,9 @@ sys.path.insert(0, ROOT)
 from addon.core import light_shading  # noqa: E402
 from addon.core import probe_reference as pr  # noqa: E402
 from addon.core.env import bake as env_bake  # noqa: E402
-from addon.core.env import hdri  # noqa: E402
-from tools.beyond_split_sum import bundled_hdris  # noqa: E402
+from addon.core.env import equirect, halos  # noqa: E402
+from addon.core.env.luma import LUMA  # noqa: E402
+from tools.beyond_split_sum import prepared_hdri  # noqa: E402
 from tools.term_errors import MATERIALS  # noqa: E402
 
 
@@ -112,18 +113,25 @@ def main():
     ap.add_argument("--rough", default="0.2,0.3")
     ap.add_argument("--size", type=int, default=32)
     ap.add_argument("--strip", action="store_true", help="the synthetic strip (docstring)")
+    ap.add_argument("--turn", type=float, default=0.0, help="turn the HDRIs about +Z (degrees)")
+    ap.add_argument(
+        "--halo-kurtosis",
+        type=float,
+        default=None,
+        help="EnvConfig.lights_halo_kurtosis (0: whole lights; env/halos.py)",
+    )
     args = ap.parse_args()
     if args.strip:
         print_strip()
         return
     roughs = [float(x) for x in args.rough.split(",")]
     config = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
+    if args.halo_kurtosis is not None:
+        config = dataclasses.replace(config, lights_halo_kurtosis=args.halo_kurtosis)
     for name in args.hdri.split(","):
-        path = next(p for p in bundled_hdris() if os.path.basename(p) == f"{name}.exr")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            env = hdri.prepare(path)[0]
+        env = prepared_hdri(name, args.turn)
         ext = env_bake.extract_lights(env, config)
+        om, dirs = equirect.solid_angles(*env.shape[:2]), equirect.directions(*env.shape[:2])
         arr = light_shading.lights_array(ext.lights, len(ext.lights))
         level_rough = [lv[0] for lv in env_bake.levels_of(env, config)]
         spreads = [env_bake.scheduled_light(li).spread for li in ext.lights]
@@ -137,12 +145,21 @@ def main():
                 rnd, shaped = shape_errors(arr[j], ext.excess[j], args.size, rough)
                 cells.append(f"rough {rough:g}: round {100 * rnd:.1f}, shaped {100 * shaped:.1f}")
             moved = "" if scheduled[j] == by_spread[j] else f" (by its spread: {by_spread[j]})"
+            kurt = halos.whitened_profile(light, ext.excess[j], om, dirs)[0]
+            w = (np.asarray(ext.excess[j], np.float64) @ LUMA) * om
+            angle = np.degrees(np.arccos(np.clip(dirs @ light.direction, -1.0, 1.0)))[w > 0]
+            order = np.argsort(angle)
+            cum = np.cumsum(w[w > 0][order]) / w.sum()
+            quant = [angle[order][np.searchsorted(cum, q)] for q in (0.25, 0.5, 0.75, 0.9)]
             print(
                 f"{name} light {j}: energy {light.luminance_power / ext.total_energy:.3f}, "
                 f"spread {np.degrees(light.spread):.2f} deg, RMS {np.degrees(along):.2f} x "
                 f"{np.degrees(light.aspect * along):.2f} deg, area spread "
                 f"{np.degrees(light.area_spread):.2f} deg, out of the levels from rough "
-                f"{scheduled[j]}{moved}; " + "; ".join(cells),
+                f"{scheduled[j]}{moved}; whitened kurtosis {kurt:.2f}, power within "
+                + " / ".join(f"{q:.2f}" for q in quant)
+                + " deg at 25 / 50 / 75 / 90%; "
+                + "; ".join(cells),
                 flush=True,
             )
 
