@@ -467,14 +467,9 @@ def test_the_shipped_table_was_fitted_with_the_bakes_light_schedule_and_light_mo
     assert light_shading.shipped_model()["model"] == "ellipse"
     fitted = dict(meta["lights"])
     cfg = bake.EnvConfig()
-    # The shipped table predates core and halo (env/halos.py): it was fitted with whole lights
-    # (tools/fit_lookup_mix.py records "halo_kurtosis" since). Both parts of a split light are
-    # scheduled as the whole one, so the levels, gates and residual the table reads are the
-    # same; only the lights' exact shading differs (docs/beyond_split_sum.md "Lights with a
-    # halo"). A refit records it, and this comparison then includes it.
-    if "halo_kurtosis" in fitted:
-        assert fitted.pop("halo_kurtosis") == cfg.lights_halo_kurtosis
-        assert fitted.pop("halo_min_deg") == cfg.lights_halo_min_deg
+    # Core and halo (env/halos.py) are part of the lights the table was fitted with.
+    assert fitted.pop("halo_kurtosis") == cfg.lights_halo_kurtosis
+    assert fitted.pop("halo_min_deg") == cfg.lights_halo_min_deg
     assert fitted == {
         "max": bake.DEFAULT_LIGHTS,
         "k": cfg.lights_k,

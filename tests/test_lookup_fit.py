@@ -5,6 +5,7 @@ whose keys change with mu_o is found again by the refinement of the keys per mu 
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from addon.core import lookup_mix
 from addon.core import probe_reference as pr
@@ -196,6 +197,43 @@ def test_turned_copies_of_an_hdri_are_one_fit_case():
     keys, w, rss, yy = lookup_mix.fit_row([case, _case(np.array(LOBES[2]))], ROUGH, 3)
     assert rss / yy < 1e-6
     assert sorted(map(tuple, np.round(keys, 6))) == sorted(PLANTED)
+
+
+def test_the_unturned_hdri_can_weigh_as_much_as_all_its_turns():
+    """--turn0-weight 1: the first turn's squared residual weighs as much as the other turns'
+    together (here three copies), the rest of the case unchanged."""
+    from tools.fit_lookup_mix import TurnedScenes
+
+    parts = [_case(np.array(LOBES[0])) for _ in range(4)]
+    turned = TurnedScenes.__new__(TurnedScenes)
+    turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    even = turned.case("residual", ROUGH)
+    turned.turn0_weight = 1.0
+    weighted = turned.case("residual", ROUGH)
+    m = parts[0].y.size
+    np.testing.assert_allclose(weighted.scale[m:], even.scale[m:])
+    first = np.sum(np.square(weighted.scale[:m] * weighted.y[:m]))
+    rest = np.sum(np.square(weighted.scale[m:] * weighted.y[m:]))
+    assert first == pytest.approx(rest)
+    np.testing.assert_array_equal(weighted.y, even.y)
+
+
+def test_turned_copies_keep_what_each_case_is_weighted_by():
+    """A grazing case is weighted by its target with the lights in (Scene.grazing_case's
+    weigh_by), not by its y: the turned copies' weights are those of their weigh_by."""
+    from tools.fit_lookup_mix import TurnedScenes
+
+    parts = []
+    for lobe in LOBES[:2]:
+        c = _case(np.array(lobe))
+        c.weigh_by = 3.0 * c.y + 1.0
+        parts.append(c)
+    turned = TurnedScenes.__new__(TurnedScenes)
+    turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    case = turned.case("residual", ROUGH)
+    wb = np.concatenate([p.weigh_by for p in parts])
+    np.testing.assert_allclose(case.scale, lookup_mix.fit_weights(wb))
+    assert not np.allclose(case.scale, lookup_mix.fit_weights(case.y))
 
 
 def test_the_grazing_lobes_weights_are_fitted_for_the_rows_keys_or_fall_back():

@@ -203,6 +203,7 @@ class Scene:
             e=e,
             interior=self.interior,
             y=y,
+            weigh_by=weigh_by,
             scale=lookup_mix.fit_weights(weigh_by),
             level_mix=level_mix,
         )
@@ -267,11 +268,17 @@ class TurnedScenes:
     """One training HDRI under several turns about +Z (Scene's turn_deg) as one fit case: the
     lamps land on other pixels of the probe, so a lookup that shows a lamp where the exact lobe
     does not (a ghost between the probe's pixels) is seen by the fit. One case, so the
-    leave-one-HDRI-out score holds out every turn of an HDRI together."""
+    leave-one-HDRI-out score holds out every turn of an HDRI together. turn0_weight: the
+    squared-residual weight of the first turn (the HDRI as Blender maps it by default) against
+    all the other turns together (None: every turn weighs the same), so that the orientation a
+    user sees first is not traded for the turned ones."""
 
-    def __init__(self, name, size=SIZE, turns=(0.0,), rim=False):
+    turn0_weight = None
+
+    def __init__(self, name, size=SIZE, turns=(0.0,), rim=False, turn0_weight=None):
         self.scenes = [Scene(name, size, rim=rim, turn_deg=t) for t in turns]
         self.name = name
+        self.turn0_weight = turn0_weight
 
     def case(self, which, rough, grazing=None):
         extra = {} if grazing is None else {"grazing": grazing}
@@ -285,11 +292,17 @@ class TurnedScenes:
             return np.vstack([p.level_mix(xi, di) for xi, di, p in pieces])
 
         y = np.concatenate([p.y for p in parts])
+        # the parts' own weigh_by (a grazing case of rung 5 weighs by its target with the lights in)
+        weigh_by = np.concatenate([getattr(p, "weigh_by", p.y) for p in parts])
+        scale = lookup_mix.fit_weights(weigh_by)
+        if self.turn0_weight is not None:
+            first = len(parts[0].y)
+            scale[:first] *= np.sqrt(self.turn0_weight * (len(parts) - 1))
         cat = {
             k: np.concatenate([getattr(p, k) for p in parts])
             for k in ("normals", "refl", "mu", "e", "interior")
         }
-        return SimpleNamespace(**cat, y=y, scale=lookup_mix.fit_weights(y), level_mix=level_mix)
+        return SimpleNamespace(**cat, y=y, weigh_by=weigh_by, scale=scale, level_mix=level_mix)
 
 
 def residual_mix(bake, each, free=False):
@@ -438,6 +451,12 @@ def main():
         "(TurnedScenes; experiments)",
     )
     ap.add_argument(
+        "--turn0-weight",
+        type=float,
+        help="with --turns: the unturned HDRI's weight against all its turns together "
+        "(1: as much as all of them; default: each turn as much as the unturned one)",
+    )
+    ap.add_argument(
         "--tables", default="residual", help="with --rows: the tables refitted (full,residual)"
     )
     ap.add_argument(
@@ -519,7 +538,10 @@ def main():
         evaluate(lookup_mix.load(path=args.out), eval_size)
         return
     turns = (0.0,) + tuple(float(t) for t in args.turns.split(",")) if args.turns else (0.0,)
-    train = [TurnedScenes(n, args.size, turns, rim=args.rim) for n in TRAIN]
+    train = [
+        TurnedScenes(n, args.size, turns, rim=args.rim, turn0_weight=args.turn0_weight)
+        for n in TRAIN
+    ]
     print(f"training scenes ready ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
     if args.grazing_only:
         with open(args.out) as f:
@@ -567,8 +589,10 @@ def main():
         "grazing_report": grazing_report,
         "command": "nice .venv/bin/python tools/fit_lookup_mix.py"
         + (" --refine-only" if args.refine_only else "")
-        + (f" --turns {args.turns}" if args.turns else ""),
+        + (f" --turns {args.turns}" if args.turns else "")
+        + (f" --turn0-weight {args.turn0_weight:g}" if args.turn0_weight is not None else ""),
         "train_turns_deg": list(turns),
+        "train_turn0_weight": args.turn0_weight,
         "what": "lookup mixtures per roughness row (addon/core/lookup_mix.py)",
         "train_hdris": list(TRAIN),
         "test_hdris": list(TEST),
