@@ -4,7 +4,9 @@
         --material gold --jobs 2
 
 The accuracy pages see each HDRI in one orientation (Blender's default mapping), and the
-lights' schedule, the sub-lights and the tables were chosen on those figures. Turning an HDRI
+lights' schedule and the sub-lights were chosen on those figures; the tables are fitted with
+the training HDRIs also turned 60, 180 and 300 degrees (luts/lookup_mix.json's
+train_turns_deg), none of this sweep's turns but 0. Turning an HDRI
 about the vertical axis is the same environment seen by other pixels of the probe (a sun that
 was near the probe's centre lands near its rim). Per HDRI, turn and roughness this prints the
 node group's relL2 / MRE (%) against the exact model, as tools/term_errors.py computes them
