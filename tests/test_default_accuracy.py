@@ -28,7 +28,8 @@ def _bundled(name):
 
 def test_the_default_meets_the_goal_on_studio_gold_at_rough_0_2():
     """Studio gold at rough 0.2, 32 px: within the issue's 3% on both figures (1.21 / 1.88%
-    relL2 / MRE, 2.45 / 1.94% with the softboxes as whole lights; 0.92 / 1.95% with the tables
+    relL2 / MRE, 2.45 / 1.94% with the softboxes as whole lights: `tools/turn_sweep.py --hdris
+    studio --turns 0,137.5 --rough 0.2 [--halo-kurtosis 0]`; 0.92 / 1.95% with the tables
     fitted before c03e4b6, at turn 0 only). Scheduled by their spread, studio's strip light
     stayed in the levels that row 0.2's lookups read, and the MRE was 3.32%
     (docs/beyond_split_sum.md "Scheduling lights by their area")."""
@@ -44,8 +45,8 @@ def test_the_default_meets_the_goal_on_studio_gold_at_rough_0_2():
 def test_core_and_halo_keep_studio_turned_within_the_goal():
     """Studio turned 137.5 degrees about +Z (its largest softbox's highlight at mu_o 0.53), gold
     at rough 0.2, 32 px: 1.69 / 1.58% with the softboxes as core and halo, 13.36 / 1.67% as
-    whole lights (env/halos.py; docs/beyond_split_sum.md "Lights with a halo"; 2.97 / 1.91 and
-    14.19 / 2.00% with the tables fitted before c03e4b6)."""
+    whole lights (the same turn_sweep command; env/halos.py; docs/beyond_split_sum.md "Lights
+    with a halo"; 2.97 / 1.91 and 14.19 / 2.00% with the tables fitted before c03e4b6)."""
     import dataclasses
 
     from tools.beyond_split_sum import prepared_hdri

@@ -52,6 +52,7 @@ def _case(lobe, planted=None):
         e=e,
         interior=interior,
         y=y,
+        weigh_by=y,
         scale=lookup_mix.fit_weights(y),
         level_mix=level_mix,
     )
@@ -186,6 +187,7 @@ def test_turned_copies_of_an_hdri_are_one_fit_case():
     parts = [_case(np.array(lobe)) for lobe in LOBES[:2]]
     turned = TurnedScenes.__new__(TurnedScenes)
     turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    turned.turn0_weight = None
     case = turned.case("residual", ROUGH)
     n = len(parts[0].mu)
     assert len(case.mu) == 2 * n and case.y.size == sum(p.y.size for p in parts)
@@ -207,6 +209,7 @@ def test_the_unturned_hdri_can_weigh_as_much_as_all_its_turns():
     parts = [_case(np.array(LOBES[0])) for _ in range(4)]
     turned = TurnedScenes.__new__(TurnedScenes)
     turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    turned.turn0_weight = None
     even = turned.case("residual", ROUGH)
     turned.turn0_weight = 1.0
     weighted = turned.case("residual", ROUGH)
@@ -230,6 +233,7 @@ def test_turned_copies_keep_what_each_case_is_weighted_by():
         parts.append(c)
     turned = TurnedScenes.__new__(TurnedScenes)
     turned.scenes = [SimpleNamespace(case=lambda which, rough, c=c: c) for c in parts]
+    turned.turn0_weight = None
     case = turned.case("residual", ROUGH)
     wb = np.concatenate([p.weigh_by for p in parts])
     np.testing.assert_allclose(case.scale, lookup_mix.fit_weights(wb))

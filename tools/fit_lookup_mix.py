@@ -273,8 +273,6 @@ class TurnedScenes:
     all the other turns together (None: every turn weighs the same), so that the orientation a
     user sees first is not traded for the turned ones."""
 
-    turn0_weight = None
-
     def __init__(self, name, size=SIZE, turns=(0.0,), rim=False, turn0_weight=None):
         self.scenes = [Scene(name, size, rim=rim, turn_deg=t) for t in turns]
         self.name = name
@@ -293,7 +291,7 @@ class TurnedScenes:
 
         y = np.concatenate([p.y for p in parts])
         # the parts' own weigh_by (a grazing case of rung 5 weighs by its target with the lights in)
-        weigh_by = np.concatenate([getattr(p, "weigh_by", p.y) for p in parts])
+        weigh_by = np.concatenate([p.weigh_by for p in parts])
         scale = lookup_mix.fit_weights(weigh_by)
         if self.turn0_weight is not None:
             first = len(parts[0].y)

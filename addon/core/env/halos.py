@@ -7,7 +7,8 @@ main softbox is a uniform 3-degree disc for 90% of its power (power quantiles 1.
 out to 7 degrees, so its RMS angle is 2.52 degrees, not the disc's 2.12: its ellipse is 19% too
 wide and its highlight too low. Turned 137.5 degrees about +Z, where that highlight sits at
 mu_o 0.53 and the ellipse stretches across by 1 / v.h, gold at rough 0.2 read 14.19% relL2
-with the whole light (13.36% with the tables since c03e4b6; `tools/light_shapes.py --hdri
+with the whole light (13.36% with the tables since c03e4b6: `tools/turn_sweep.py --hdris studio
+--turns 137.5 --rough 0.2 --halo-kurtosis 0`; the light alone: `tools/light_shapes.py --hdri
 studio --halo-kurtosis 0`; docs/beyond_split_sum.md "Lights with a halo").
 
 The test: whitened by the moments about the light's direction (z = (p.a / sigma_a, p.b /
