@@ -7,14 +7,27 @@ Runs addon/cli/_bench_accuracy.measure (Eevee node-group probe vs the exact mode
 floor, Blender's Metallic/Principled BSDFs Eevee vs Cycles), checks the reference's zonal
 resolution on each HDRI (zonal_check), draws a few Eevee / reference / error images
 (tone-mapped for viewing only: radiance / 99th percentile of the reference, clipped, sRGB), and
-writes the Markdown with the command that produced it. matplotlib is used here only (tools/ is
-not part of the extension).
+writes the Markdown with the command that produced it, and the rows at full precision beside it
+(<page>.rows.json). matplotlib is used here only (tools/ is not part of the extension).
+
+Everything the page says is generated: which of its HDRIs the fitted tables saw (from
+luts/lookup_mix.json's train_hdris), the goal counts per rung and the default rung's cases above
+1%; --compare-with PAGE (an earlier page, read before --out is written) adds the default rung's
+changes against it, --with-pages PAGES the goal counts over those pages' cases too. A page with
+no Blender BSDFs measured (--native-hdris "") has no section for them and no gallery; images
+are linked only when drawn into the img/ folder beside the page. The training page:
+
+    nice .venv/bin/python tools/make_accuracy_docs.py --hdris \
+        courtyard,interior,night,studio,sunrise --native-hdris "" \
+        --out docs/accuracy_training.md --img-dir /tmp/img_b \
+        --compare-with docs/accuracy_training.md --with-pages docs/accuracy.md
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -48,6 +61,178 @@ def turns_note():
     words = [f"{t:g}" for t in turns]
     text = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
     return f" (each also turned about +Z by {text} degrees)"
+
+
+def table_meta():
+    """The shipped lookup table's metadata (luts/lookup_mix.json without its tables)."""
+    import json
+
+    from addon.core import lookup_mix
+    from addon.core.luts import default_lut_dir
+
+    with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
+        meta = json.load(f)
+    meta.pop("tables", None)
+    return meta
+
+
+def _names(items):
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def sample_note(hdris, train):
+    """Which of the page's HDRIs the fitted tables saw (in sample) and which they did not (held
+    out), as a sentence."""
+    seen = [h for h in hdris if h in train]
+    unseen = [h for h in hdris if h not in train]
+    out = []
+    if unseen:
+        verb = "is" if len(unseen) == 1 else "are"
+        out.append(f"{_names(unseen)} here {verb} held out")
+    if seen:
+        verb = "is" if len(seen) == 1 else "are"
+        out.append(
+            f"{_names(seen)} here {verb} **in sample**: rungs 4 and 5's figures on them "
+            "are not a test of the fit"
+        )
+    return "; ".join(out) + " (`tools/fit_lookup_mix.py`)."
+
+
+def rows_path(page):
+    """The JSON file beside a page that holds its rows at full precision (page_rows)."""
+    return os.path.splitext(page)[0] + ".rows.json"
+
+
+def write_rows(page, rows, code):
+    import json
+
+    keep = ("hdri", "material", "rough", "floor") + tuple(f for f, *_ in _rungs())
+    with open(rows_path(page), "w") as f:
+        json.dump(
+            {"code": code, "rows": [{k: r[k] for k in keep if k in r} for r in rows]}, f, indent=0
+        )
+        f.write("\n")
+
+
+def _rungs():
+    from addon.cli._bench_accuracy import RUNGS
+
+    return RUNGS
+
+
+def page_rows(page):
+    """(code, rows) of an earlier page: from its rows file (write_rows) when there is one, else
+    parsed from its "Every case" table (figures rounded to 0.1 points as printed; code None when
+    the page names none)."""
+    import json
+
+    if os.path.exists(rows_path(page)):
+        with open(rows_path(page)) as f:
+            d = json.load(f)
+        return d["code"], d["rows"]
+    text = open(page).read()
+    m = re.search(r"^Code: (.*?)\.$", text, re.M)
+    head = re.search(r"^\| HDRI \| material \| rough \| (.*) \|$", text, re.M)
+    if head is None:
+        raise ValueError(f"{page}: no 'Every case' table")
+    titles = [c.strip() for c in head.group(1).split("|")]
+    by_title = {f"Eevee, {h}": f for f, _, h in _rungs()}
+    by_title["split-sum floor (exact, along R)"] = "floor"
+    fields = [by_title.get(t) for t in titles]
+    rows = []
+    for line in text[head.end() :].splitlines()[2:]:
+        if not line.startswith("| "):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        row = {"hdri": cells[0], "material": cells[1], "rough": float(cells[2])}
+        for field, cell in zip(fields, cells[3:], strict=True):
+            if field:
+                row[field] = tuple(float(v) / 100 for v in cell.split("/"))
+        rows.append(row)
+    return (m.group(1) if m else None), rows
+
+
+def _key(r):
+    return (r["hdri"], r["material"], round(float(r["rough"]), 4))
+
+
+def above_goal(rows, field, goal=0.01):
+    """Generated bullet: the cases of rows (rough >= 0.2) whose larger figure in `field` exceeds
+    `goal`, grouped by HDRI and roughness."""
+    out = {}
+    for r in rows:
+        if r["rough"] >= 0.2 and max(r[field]) > goal:
+            out.setdefault((r["hdri"], r["rough"]), []).append(r)
+    parts = []
+    for (hdri, rough), sel in out.items():
+        lo = min(max(r[field]) for r in sel)
+        hi = max(max(r[field]) for r in sel)
+        span = (
+            f"{100 * lo:.1f}%"
+            if round(100 * lo, 1) == round(100 * hi, 1)
+            else (f"{100 * lo:.1f}-{100 * hi:.1f}%")
+        )
+        mats = _names([r["material"] for r in sel])
+        parts.append(f"{hdri} at {rough:g}: {mats} ({span})")
+    n = sum(len(v) for v in out.values())
+    if not n:
+        return f"- Above {100 * goal:g}% (the larger figure): none."
+    return f"- Above {100 * goal:g}% (the larger figure, {n} cases): " + "; ".join(parts) + "."
+
+
+def changes(rows, old_rows, field, old_code, min_points=0.15):
+    """Generated bullets: the cases of `field` whose figures moved by more than min_points
+    (percentage points) against an earlier page's rows, and the counts within 3% and 1%."""
+    old = {_key(r): r for r in old_rows if field in r}
+    moved = []
+    for r in rows:
+        o = old.get(_key(r))
+        if o is None:
+            continue
+        a, b = 100 * np.asarray(o[field]), 100 * np.asarray(r[field])
+        if np.max(np.abs(a - b)) > min_points:
+            moved.append(
+                f"{r['hdri']} {r['material']} {r['rough']:g}: {a[0]:.1f} / {a[1]:.1f} -> "
+                f"{b[0]:.1f} / {b[1]:.1f}"
+            )
+    both = [r for r in rows if _key(r) in old and r["rough"] >= 0.2]
+
+    def count(rs, goal):
+        return sum(max(r[field]) <= goal for r in rs)
+
+    olds = [old[_key(r)] for r in both]
+    since = f" (against the page at {old_code})" if old_code else ""
+    out = [
+        f"- The default rung{since}, rough >= 0.2: within 3% {count(olds, 0.03)} -> "
+        f"{count(both, 0.03)}, within 1% {count(olds, 0.01)} -> {count(both, 0.01)} of {len(both)}."
+    ]
+    if moved:
+        out.append(
+            f"- Moved by more than {min_points:g} points (relL2 / MRE, %): "
+            + "; ".join(moved)
+            + "."
+        )
+    else:
+        out.append(f"- No figure moved by more than {min_points:g} points.")
+    return out
+
+
+def with_other_pages(rows, pages, field):
+    """Generated bullet: the counts within 3% and 1% over this page's rows and other pages'."""
+    every = [r for r in rows if r["rough"] >= 0.2]
+    names = []
+    for page in pages:
+        _, other = page_rows(page)
+        every += [r for r in other if r["rough"] >= 0.2 and field in r]
+        names.append(os.path.relpath(page, ROOT))
+    met3 = sum(max(r[field]) <= 0.03 for r in every)
+    met1 = sum(max(r[field]) <= 0.01 for r in every)
+    hdris = sorted({r["hdri"] for r in every})
+    return (
+        f"- With {_names(names)}, over {len(hdris)} HDRIs at rough >= 0.2: within 3% in "
+        f"{met3} of {len(every)} cases, within 1% in {met1}."
+    )
 
 
 def tone(x, scale):
@@ -178,6 +363,11 @@ def findings(group_rows, native_rows):
             f"cases (worst {worst(sel, 'floor')}): a case it misses is out of reach of any "
             "implementation of the talk's lookup along R; rungs 2, 4 and 5 can go below it."
         )
+        from addon.cli._bench_accuracy import default_field
+
+        head = next(h for f, _, h in RUNGS if f == default_field())
+        out.append(f"- The default, {head}, by case:")
+        out.append("  " + above_goal(sel, default_field()))
     if native_rows:
         out.append(
             f"- Blender's own BSDFs, Eevee against Cycles: worst {worst_native(native_rows)}."
@@ -223,41 +413,32 @@ def zonal_check(hdris, progress):
     return out
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--hdris", default="forest,city,sunset")
-    ap.add_argument("--native-hdris", default="forest")
-    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "accuracy.md"))
-    ap.add_argument("--img-dir", default=os.path.join(ROOT, "docs", "img"))
-    ap.add_argument("--no-zonal-check", action="store_true")
-    args = ap.parse_args(argv)
-
+def page_lines(
+    args, hdris, native, group_rows, native_rows, g_img, n_img, seconds, zonal, code, old_page
+):
+    """The page's Markdown lines from the measured rows (main; tests/test_accuracy_docs.py
+    builds one from a page's rows). g_img / n_img: whether the images were drawn."""
     from addon.cli import _bench_accuracy as acc
-    from addon.cli import progress
-
-    os.chdir(ROOT)  # the reference cache lives in build/accuracy_cache
-    hdris = [h.strip() for h in args.hdris.split(",") if h.strip()]
-    native = tuple(h.strip() for h in args.native_hdris.split(",") if h.strip())
-    code = code_state()
-    t0 = time.perf_counter()
-    group_rows, native_rows, images = acc.measure(
-        hdris, acc.ROUGH, native=native, progress=progress, keep=KEEP_GROUP + KEEP_NATIVE
-    )
-    seconds = time.perf_counter() - t0
-    zonal = None if args.no_zonal_check else zonal_check(hdris, progress)
-
-    os.makedirs(args.img_dir, exist_ok=True)
-    g_img = {k: v for k, v in images.items() if len(v) == 3}
-    n_img = {k: v for k, v in images.items() if len(v) == 2}
-    if g_img:
-        draw_group(g_img, os.path.join(args.img_dir, "accuracy_group.png"))
-    if n_img:
-        draw_native(n_img, os.path.join(args.img_dir, "accuracy_native.png"))
 
     cmd = "nice .venv/bin/python tools/make_accuracy_docs.py"
-    cmd += f" --hdris {','.join(hdris)} --native-hdris {','.join(native)}"
+    native_arg = ",".join(native) or '""'
+    cmd += f" --hdris {','.join(hdris)} --native-hdris {native_arg}"
+    if os.path.abspath(args.out) != os.path.join(ROOT, "docs", "accuracy.md"):
+        cmd += f" --out {os.path.relpath(args.out, ROOT)}"
+    if os.path.abspath(args.img_dir) != os.path.join(ROOT, "docs", "img"):
+        cmd += f" --img-dir {args.img_dir}"
+    if args.compare_with:
+        cmd += f" --compare-with {os.path.relpath(args.compare_with, ROOT)}"
+    if args.with_pages:
+        cmd += f" --with-pages {args.with_pages}"
+    meta = table_meta()
+    train = meta.get("train_hdris", [])
+    in_sample = [h for h in hdris if h in train]
+    title = "# Accuracy of the Eevee probe against ground truth"
+    if in_sample and len(in_sample) == len(hdris):
+        title += ": the training HDRIs"
     lines = [
-        "# Accuracy of the Eevee probe against ground truth (issue 4)",
+        title + " (issue 4)",
         "",
         f"Generated by `{cmd}` ({seconds:.0f} s on the 2-core dev machine, bpy 5.0.1, Eevee on",
         f"llvmpipe; {acc.CACHE_STATS['hit']} of {acc.CACHE_STATS['hit'] + acc.CACHE_STATS['miss']}"
@@ -293,9 +474,7 @@ def main(argv=None):
         f'is `DEFAULT_LOOKUP = "{default_lookup()}"`. Rung 1 minus the floor is the',
         "implementation's own error (tables, texture precision, the bake's resolution). The",
         "fitted tables were fitted",
-        f"on courtyard, interior, night, studio and sunrise only{turns_note()}: forest, city",
-        "and sunset here",
-        "are held out (`tools/fit_lookup_mix.py`).",
+        f"on {_names(train)} only{turns_note()}: {sample_note(hdris, train)}",
         "",
         "Materials: gold and copper are the presets (`addon/presets/materials.json`), plastic is",
         "r 0.04, g 0, albedo (0.8, 0.3, 0.2), semiconductor is the talk's r 0.5, g 1, albedo 1.",
@@ -313,6 +492,16 @@ def main(argv=None):
             "",
         ]
     lines += findings(group_rows, native_rows)
+    from addon.cli._bench_accuracy import default_field
+
+    if old_page is not None or args.with_pages:
+        lines += ["### Against other pages (generated)", ""]
+        if old_page is not None:
+            lines += changes(group_rows, old_page[1], default_field(), old_page[0])
+        if args.with_pages:
+            pages = [os.path.join(ROOT, q.strip()) for q in args.with_pages.split(",") if q.strip()]
+            lines.append(with_other_pages(group_rows, pages, default_field()))
+        lines.append("")
     lines += [
         "### Summary over the HDRIs",
         "",
@@ -324,38 +513,110 @@ def main(argv=None):
         "",
         acc.group_table(group_rows),
         "",
-        "![Eevee / exact / floor / error](img/accuracy_group.png)",
-        "",
-        "Images: tone-mapped for viewing only (radiance / 99th percentile of the reference,",
-        "clipped, sRGB); the error map is the per-pixel relative error of the Eevee probe.",
-        "",
-        "## Blender's own BSDFs: Eevee against Cycles",
-        "",
-        f"Probe {acc.NATIVE_SIZE} px. Metallic BSDF: physical conductor with the preset's n, k",
-        "(650/550/450 nm), multiscatter GGX (Blender's default); Principled BSDF: dielectric,",
-        "IOR 1.5, base colour (0.8, 0.3, 0.2). Eevee at its default "
-        f"{acc.EEVEE_DEFAULT_SAMPLES} TAA samples; Cycles",
-        f"CPU, SVM, {acc.CYCLES_SAMPLES} samples, no adaptive sampling, no denoising, 0.01 px box",
-        "filter (point-sampled pixels like the probe's). The Cycles render is the reference, so",
-        "its Monte Carlo noise is part of these figures; the last column compares two Cycles",
-        "renders with different seeds (about sqrt(2) times the noise of one). Issue 4 quotes,",
-        "from its author's measurement at 48 px, 6-19% rel L2 for the Metallic BSDF at rough",
-        "0.2-0.5 and 22% for a Principled dielectric at rough 0.6 (HDRI not stated).",
-        "",
-        acc.native_table(native_rows),
-        "",
-        "![Eevee / Cycles / error](img/accuracy_native.png)",
-        "",
-        "## Gallery",
-        "",
-        "Every preset (rows, in `materials.json` order; legend in `img/gallery_forest.txt`) over",
-        "roughness 0, 0.2, ..., 1 (columns), forest.exr, 48 px tiles, one Eevee frame:",
-        "`.venv/bin/python -m addon gallery --hdri <bpy datafiles>/studiolights/world/forest.exr"
-        " --out docs/img/gallery_forest.png`.",
-        "",
-        "![gallery](img/gallery_forest.png)",
-        "",
     ]
+    # images only where the page can link them: drawn into docs/img, which the page sits beside
+    linked = os.path.abspath(args.img_dir) == os.path.join(
+        os.path.dirname(os.path.abspath(args.out)), "img"
+    )
+    if g_img and linked:
+        lines += [
+            "![Eevee / exact / floor / error](img/accuracy_group.png)",
+            "",
+            "Images: tone-mapped for viewing only (radiance / 99th percentile of the reference,",
+            "clipped, sRGB); the error map is the per-pixel relative error of the Eevee probe.",
+            "",
+        ]
+    if native_rows:
+        lines += [
+            "## Blender's own BSDFs: Eevee against Cycles",
+            "",
+            f"Probe {acc.NATIVE_SIZE} px. Metallic BSDF: physical conductor with the preset's n, k",
+            "(650/550/450 nm), multiscatter GGX (Blender's default); Principled BSDF: dielectric,",
+            "IOR 1.5, base colour (0.8, 0.3, 0.2). Eevee at its default "
+            f"{acc.EEVEE_DEFAULT_SAMPLES} TAA samples; Cycles",
+            f"CPU, SVM, {acc.CYCLES_SAMPLES} samples, no adaptive sampling, no denoising, 0.01 px",
+            "box filter (point-sampled pixels like the probe's). The Cycles render is the",
+            "reference, so its Monte Carlo noise is part of these figures; the last column",
+            "compares two Cycles renders with different seeds (about sqrt(2) times the noise of",
+            "one). Issue 4 quotes, from its author's measurement at 48 px, 6-19% rel L2 for the",
+            "Metallic BSDF at rough 0.2-0.5 and 22% for a Principled dielectric at rough 0.6 (HDRI",
+            "not stated).",
+            "",
+            acc.native_table(native_rows),
+            "",
+        ]
+        if n_img and linked:
+            lines += ["![Eevee / Cycles / error](img/accuracy_native.png)", ""]
+        lines += [
+            "## Gallery",
+            "",
+            "Every preset (rows, in `materials.json` order; legend in",
+            "`img/gallery_forest.txt`) over roughness 0, 0.2, ..., 1 (columns), forest.exr, 48 px",
+            "tiles, one Eevee frame: `.venv/bin/python -m addon gallery --hdri <bpy datafiles>/"
+            "studiolights/world/forest.exr --out docs/img/gallery_forest.png`.",
+            "",
+            "![gallery](img/gallery_forest.png)",
+            "",
+        ]
+    return lines
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hdris", default="forest,city,sunset")
+    ap.add_argument("--native-hdris", default="forest")
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "accuracy.md"))
+    ap.add_argument("--img-dir", default=os.path.join(ROOT, "docs", "img"))
+    ap.add_argument("--no-zonal-check", action="store_true")
+    ap.add_argument(
+        "--compare-with",
+        default=None,
+        help="an earlier page (read before --out is written): the default rung's changes",
+    )
+    ap.add_argument(
+        "--with-pages",
+        default="",
+        help="other pages (comma-separated) whose cases the goal counts include",
+    )
+    args = ap.parse_args(argv)
+    old_page = page_rows(args.compare_with) if args.compare_with else None
+
+    from addon.cli import _bench_accuracy as acc
+    from addon.cli import progress
+
+    os.chdir(ROOT)  # the reference cache lives in build/accuracy_cache
+    hdris = [h.strip() for h in args.hdris.split(",") if h.strip()]
+    native = tuple(h.strip() for h in args.native_hdris.split(",") if h.strip())
+    code = code_state()
+    t0 = time.perf_counter()
+    group_rows, native_rows, images = acc.measure(
+        hdris, acc.ROUGH, native=native, progress=progress, keep=KEEP_GROUP + KEEP_NATIVE
+    )
+    seconds = time.perf_counter() - t0
+    zonal = None if args.no_zonal_check else zonal_check(hdris, progress)
+
+    os.makedirs(args.img_dir, exist_ok=True)
+    g_img = {k: v for k, v in images.items() if len(v) == 3}
+    n_img = {k: v for k, v in images.items() if len(v) == 2}
+    if g_img:
+        draw_group(g_img, os.path.join(args.img_dir, "accuracy_group.png"))
+    if n_img:
+        draw_native(n_img, os.path.join(args.img_dir, "accuracy_native.png"))
+
+    lines = page_lines(
+        args,
+        hdris,
+        native,
+        group_rows,
+        native_rows,
+        bool(g_img),
+        bool(n_img),
+        seconds,
+        zonal,
+        code,
+        old_page,
+    )
+    write_rows(args.out, group_rows, code)
     with open(args.out, "w") as f:
         f.write("\n".join(lines))
     print(f"wrote {args.out} ({seconds:.0f} s)")
