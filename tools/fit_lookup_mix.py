@@ -462,6 +462,11 @@ def main():
     )
     ap.add_argument("--rel-floor", type=float, help="lookup_mix.REL_FLOOR of the fit's weights")
     ap.add_argument(
+        "--candidate-s",
+        help="lookup_mix.CANDIDATE_S, the search's widths (x rough), e.g. 0.5,0.75,1,1.5,2,3,4; "
+        "S_BOUNDS then reaches 1.25 x the widest",
+    )
+    ap.add_argument(
         "--rows",
         help="refit only these roughness rows of the residual table, "
         "e.g. 0.4,0.5 (experiments; the rest from the shipped table)",
@@ -526,6 +531,10 @@ def main():
         LIGHTS_OVERRIDES["lights_grow_k"] = grow
     if args.rel_floor is not None:
         lookup_mix.REL_FLOOR = args.rel_floor
+    if args.candidate_s:
+        lookup_mix.CANDIDATE_S = tuple(float(x) for x in args.candidate_s.split(","))
+        widest = 1.25 * max(lookup_mix.CANDIDATE_S)
+        lookup_mix.S_BOUNDS = (lookup_mix.S_BOUNDS[0], max(lookup_mix.S_BOUNDS[1], widest))
     if args.lights is not None:
         LIGHTS_OVERRIDES["lights_max"] = args.lights
     if args.eval_rough:
