@@ -300,3 +300,20 @@ def test_the_grazing_lobe_is_a_dielectrics_fresnel_less_its_reflectivity():
     assert abs(phi[-1]) < 1e-9 and abs(phi[0] - (1.0 - r)) < 1e-6
     assert np.all(phi >= 0.0) and np.all(np.diff(phi) <= 1e-12)
     np.testing.assert_allclose(phi, fresnel_artistic(c, r, 0.0) - r, atol=1e-12)
+
+
+def test_row_capacity_mu_nodes_are_uniform_in_mu_theta_or_sqrt_mu():
+    """tools/row_capacity.py --mu-nodes: "9" is the shipped grid, "theta9" as many nodes uniform
+    in theta_o (in mu_o denser towards normal incidence), "sqrt9" uniform in sqrt(mu_o) (denser
+    towards grazing), all from mu_o 0 to 1."""
+    from tools import row_capacity
+
+    assert row_capacity.mu_nodes("9") == pytest.approx(lookup_mix.MU_NODES)
+    theta = np.asarray(row_capacity.mu_nodes("theta9"))
+    assert theta[0] == 0.0 and theta[-1] == 1.0 and len(theta) == 9
+    assert np.all(np.diff(theta) > 0)
+    assert np.allclose(np.diff(np.arccos(theta)), -np.pi / 16)
+    assert theta[-2] > lookup_mix.MU_NODES[-2]  # closer to mu_o = 1
+    sq = np.asarray(row_capacity.mu_nodes("sqrt9"))
+    assert sq[0] == 0.0 and sq[-1] == 1.0 and np.allclose(np.diff(np.sqrt(sq)), 1 / 8)
+    assert sq[1] < lookup_mix.MU_NODES[1]  # closer to grazing

@@ -486,7 +486,7 @@ def main():
     ap.add_argument(
         "--refine-only",
         action="store_true",
-        help="skip fit_row's search: refine the keys the shipped table's fit_report chose",
+        help="skip fit_row's search: refine the keys --out's fit_report chose (--rows too)",
     )
     ap.add_argument(
         "--eval-size", type=int, help="probe size of the held-out table (default --size)"
@@ -569,6 +569,10 @@ def main():
     if args.rows:
         rows = {round(float(x), 3) for x in args.rows.split(",")}
         shipped = lookup_mix.load()
+        base = None
+        if args.refine_only:  # refine the keys --out's fit_report names, no search
+            with open(args.out) as f:
+                base = json.load(f)["fit_report"]
         refit, report = fit_tables(
             train,
             tuple(args.tables.split(",")),
@@ -576,6 +580,7 @@ def main():
             start=shipped,
             beam=args.beam,
             refine=not args.no_refine,
+            base_keys=base,
         )
         tables = {**shipped, **refit}  # the tables not refitted as shipped
         fit_grazing(train, tables, tuple(args.tables.split(",")))

@@ -8,14 +8,18 @@ docs/accuracy.md's 1% misses at rough 0.2 are the residual's fitted lookups
 lookups still leave forest 1.00 / 2.30%). `bins` prints where on the probe they err; each other
 section prints what one change would give:
 
-  bins      the shipped residual table's per-pixel relative error (MRE's terms) and its signed
-            mean per mu_o bin, against the residual's exact single scatter.
+  bins      the shipped residual table's (--table: another one's) per-pixel relative error
+            (MRE's terms) and its signed mean per mu_o bin, against the residual's exact single
+            scatter.
 
   capacity  the residual row refitted (lookup_mix.fit_row, then refine_row) on the training
             HDRIs with K lookups (--k) into levels prefiltered with --kernel: "karis" the bake's
             D(h) (n.l)+ (env/kernels.ggx), "g1" D(h) G1(l), the exact lobe at normal incidence
             (n = v = R). Prints the leave-one-HDRI-out relative RMS (fit_row's score: what the
-            fit predicts on an HDRI it did not see) before and after refine_row.
+            fit predicts on an HDRI it did not see) before and after refine_row. --mu-nodes:
+            the table's mu nodes (counts uniform in mu_o, thetaN uniform in theta_o, sqrtN
+            uniform in sqrt(mu_o));
+            --candidate-s: the search's widths (lookup_mix.CANDIDATE_S).
   per-env   the shipped row's lookups with weights fitted on one HDRI alone (what a bake-time
             fit per environment could reach), scored on that HDRI turned by 137.5 degrees (the
             same environment seen by other pixels), against the shipped weights.
@@ -73,22 +77,47 @@ def ggx_g1(alpha, x_max=0.5):
 KERNELS = {"karis": KARIS, "g1": ggx_g1}
 
 
-def capacity(rough, ks, kernel_names):
-    for name in kernel_names:
-        kernels.ggx = KERNELS[name]
-        t0 = time.time()
-        train = [fit.TurnedScenes(n, fit.SIZE) for n in fit.TRAIN]
-        cases = [s.case("residual", rough) for s in train]
-        for k in ks:
-            keys, _, rss, yy = lm.fit_row(cases, rough, k, lm.BEAM)
-            _, _, rss2, yy2 = lm.refine_row(cases, rough, keys)
-            print(
-                f"capacity: kernel {name}, K = {k}: held-out relative RMS "
-                f"{np.sqrt(rss / yy):.4f}, refined {np.sqrt(rss2 / yy2):.4f} "
-                f"({time.time() - t0:.0f} s)",
-                flush=True,
-            )
-    kernels.ggx = KARIS
+def mu_nodes(spec):
+    """Table mu nodes from a --mu-nodes entry: "9" uniform in mu_o (9 is lookup_mix.MU_NODES),
+    "theta9" uniform in theta_o = acos(mu_o) (in mu_o denser towards normal incidence), "sqrt9"
+    uniform in sqrt(mu_o) (denser towards grazing)."""
+    if spec.startswith("sqrt"):
+        return tuple((j / (int(spec[4:]) - 1)) ** 2 for j in range(int(spec[4:])))
+    if spec.startswith("theta"):
+        nodes = np.cos(np.linspace(np.pi / 2, 0.0, int(spec[5:])))
+        return (0.0, *map(float, nodes[1:-1]), 1.0)
+    n = int(spec)
+    return tuple(j / (n - 1) for j in range(n))
+
+
+def capacity(rough, ks, kernel_names, node_specs=("9",), widths=None):
+    """widths: lookup_mix.CANDIDATE_S of the search (None: as shipped); S_BOUNDS then reaches
+    1.25 x the widest (fit_lookup_mix --candidate-s)."""
+    saved = lm.MU_NODES, lm.CANDIDATE_S, lm.S_BOUNDS
+    if widths:
+        lm.CANDIDATE_S = tuple(widths)
+        lm.S_BOUNDS = (lm.S_BOUNDS[0], max(lm.S_BOUNDS[1], 1.25 * max(widths)))
+    try:
+        for name in kernel_names:
+            kernels.ggx = KERNELS[name]
+            t0 = time.time()
+            train = [fit.TurnedScenes(n, fit.SIZE) for n in fit.TRAIN]
+            cases = [s.case("residual", rough) for s in train]
+            for spec in node_specs:
+                lm.MU_NODES = mu_nodes(spec)
+                for k in ks:
+                    keys, _, rss, yy = lm.fit_row(cases, rough, k, lm.BEAM)
+                    _, _, rss2, yy2 = lm.refine_row(cases, rough, keys)
+                    print(
+                        f"capacity: kernel {name}, K = {k}, mu nodes {spec}, widths "
+                        f"{','.join(f'{w:g}' for w in lm.CANDIDATE_S)}: held-out relative RMS "
+                        f"{np.sqrt(rss / yy):.4f}, refined {np.sqrt(rss2 / yy2):.4f} "
+                        f"({time.time() - t0:.0f} s)",
+                        flush=True,
+                    )
+    finally:
+        kernels.ggx = KARIS
+        lm.MU_NODES, lm.CANDIDATE_S, lm.S_BOUNDS = saved
 
 
 def per_env(rough, names):
@@ -136,7 +165,7 @@ def vndf(v, alpha, u1, u2):
     return ne / np.linalg.norm(ne, axis=1, keepdims=True)
 
 
-def residual_case(rough, name, size=32):
+def residual_case(rough, name, size=32, table_path=None):
     """The residual of `name`'s default light extraction on the probe: a namespace with its
     lights-free bake (alone), the probe's pixels and frames, the exact single scatter (F = 1)
     of the residual (exact), E and the shipped residual table's mixture times E (table)."""
@@ -153,7 +182,8 @@ def residual_case(rough, name, size=32):
     rr = np.full(len(normals), rough)
     _, parts = model.total_albedo(mu, rr, ones, ones, 0 * ones, variant="improved")
     e = parts["E_F"]
-    m_1, _ = split_model.fitted_mixtures(alone, normals, refl, mu, rr, lm.load()["residual"], None)
+    table = lm.load(path=table_path)["residual"]
+    m_1, _ = split_model.fitted_mixtures(alone, normals, refl, mu, rr, table, None)
     return SimpleNamespace(
         alone=alone,
         normals=normals,
@@ -183,14 +213,19 @@ def figures(case, approx):
 BINS = (0.0, 0.25, 0.5, 0.75, 0.9, 0.97, 1.0001)
 
 
-def bins(rough, name):
-    """The shipped residual table's per-pixel relative error (MRE's terms) and its signed mean,
-    per mu_o bin: where on the probe the residual's lookups err."""
-    c = residual_case(rough, name)
+def bins(rough, name, table_path=None):
+    """The shipped residual table's (or table_path's) per-pixel relative error (MRE's terms) and
+    its signed mean, per mu_o bin: where on the probe the residual's lookups err."""
+    c = residual_case(rough, name, table_path=table_path)
     a, y, mu = c.table[c.interior], c.exact[c.interior], c.mu[c.interior]
     denominator = np.abs(y) + 1e-3 * y.mean()
     per, signed = (np.abs(a - y) / denominator).mean(-1), ((a - y) / denominator).mean(-1)
-    print(f"bins: {name} rough {rough:g}, the shipped residual table: {figures(c, c.table)}")
+    which = (
+        "the shipped residual table"
+        if table_path is None
+        else f"the residual table of {table_path}"
+    )
+    print(f"bins: {name} rough {rough:g}, {which}: {figures(c, c.table)}")
     for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
         sel = (mu >= lo) & (mu < hi)
         if sel.any():
@@ -249,17 +284,21 @@ def main():
     ap.add_argument("--fis", default="", help="fis: sample counts, e.g. 32,64")
     ap.add_argument("--fis-spread", default="0.3,1", help="fis: footprint factors c")
     ap.add_argument("--fis-hdri", default="forest")
+    ap.add_argument("--mu-nodes", default="9", help="capacity: mu nodes, e.g. 5,9,17,theta9,sqrt9")
+    ap.add_argument("--candidate-s", default="", help="capacity: the search's widths (x rough)")
     ap.add_argument("--bins", default="", help="bins: HDRIs, e.g. forest")
+    ap.add_argument("--table", default=None, help="bins: a lookup_mix.json other than the shipped")
     args = ap.parse_args()
     if args.rough not in lm.ROUGH_NODES:
         ap.error(f"--rough must be a table row: {lm.ROUGH_NODES}")
     if args.k:
         ks = [int(x) for x in args.k.split(",")]
-        capacity(args.rough, ks, args.kernel.split(","))
+        widths = [float(x) for x in args.candidate_s.split(",")] if args.candidate_s else None
+        capacity(args.rough, ks, args.kernel.split(","), args.mu_nodes.split(","), widths)
     if args.per_env:
         per_env(args.rough, args.per_env.split(","))
     for name in filter(None, args.bins.split(",")):
-        bins(args.rough, name)
+        bins(args.rough, name, args.table)
     if args.fis:
         counts = [int(x) for x in args.fis.split(",")]
         spreads = [float(x) for x in args.fis_spread.split(",")]
