@@ -128,3 +128,21 @@ def test_the_held_out_page_keeps_its_sections_and_images(tmp_path):
     for link in ("img/accuracy_group.png", "img/accuracy_native.png", "img/gallery_forest.png"):
         assert f"]({link})" in text
     assert "## Blender's own BSDFs" in text
+
+
+def test_a_wrong_page_fails_before_anything_is_measured(tmp_path, capsys):
+    """--compare-with / --with-pages are read at the start: a missing page, or one without an
+    "Every case" table, is a usage error, not a traceback after an hour of renders."""
+    bare = tmp_path / "bare.md"
+    bare.write_text("# no table\n")
+    for argv in (
+        ["--compare-with", str(tmp_path / "missing.md")],
+        ["--with-pages", f"{HELD_OUT},{tmp_path / 'missing.md'}"],
+        ["--with-pages", str(bare)],
+    ):
+        with pytest.raises(SystemExit) as e:
+            docs.main(["--out", str(tmp_path / "page.md"), *argv])
+        assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "missing.md: no such page" in err and "no 'Every case' table" in err
+    assert not (tmp_path / "page.md").exists()

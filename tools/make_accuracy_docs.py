@@ -579,6 +579,16 @@ def main(argv=None):
         help="other pages (comma-separated) whose cases the goal counts include",
     )
     args = ap.parse_args(argv)
+    # the other pages are read now, so that a wrong path fails before the hour of measuring
+    for page in [args.compare_with] * bool(args.compare_with) + args.with_pages.split(","):
+        page = page.strip()
+        if page and not os.path.isfile(page):
+            ap.error(f"{page}: no such page")
+        if page:
+            try:
+                page_rows(page)
+            except ValueError as e:
+                ap.error(str(e))
     old_page = page_rows(args.compare_with) if args.compare_with else None
 
     from addon.cli import _bench_accuracy as acc
