@@ -28,7 +28,6 @@ def _row(hdri, material, rough, lights, **fields):
 
 def _args(tmp_path, **kw):
     out = dict(out=str(tmp_path / "page.md"), img_dir=str(tmp_path / "elsewhere"))
-    out.update(compare_with=None, with_pages="")
     out.update(kw)
     return types.SimpleNamespace(**out)
 
@@ -91,8 +90,11 @@ def test_the_training_page_is_in_sample_and_counts_with_the_held_out_page(tmp_pa
     hdris = sorted({r["hdri"] for r in rows})
     train = docs.table_meta()["train_hdris"]
     assert set(hdris) <= set(train)
-    args = _args(tmp_path, with_pages=os.path.relpath(HELD_OUT, ROOT))
-    lines = docs.page_lines(args, hdris, (), rows, [], True, False, 1.0, None, "commit x", None)
+    args = _args(tmp_path)
+    others = [(os.path.relpath(HELD_OUT, ROOT), docs.page_rows(HELD_OUT))]
+    lines = docs.page_lines(
+        args, hdris, (), rows, [], True, False, 1.0, None, "commit x", None, others
+    )
     text = "\n".join(lines)
     assert text.startswith("# Accuracy of the Eevee probe against ground truth: the training")
     assert "**in sample**" in text and "held out (" not in text

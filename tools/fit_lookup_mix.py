@@ -352,6 +352,15 @@ def lights_config():
     return env_bake.EnvConfig(**kw)
 
 
+def set_candidate_widths(widths):
+    """lookup_mix.CANDIDATE_S = widths (x rough, the search's), and S_BOUNDS reaching 1.25 x the
+    widest, so that refine_row can widen it too (experiments: --candidate-s here and in
+    tools/row_capacity.py)."""
+    lookup_mix.CANDIDATE_S = tuple(widths)
+    widest = 1.25 * max(lookup_mix.CANDIDATE_S)
+    lookup_mix.S_BOUNDS = (lookup_mix.S_BOUNDS[0], max(lookup_mix.S_BOUNDS[1], widest))
+
+
 def fit_tables(
     scenes,
     names=lookup_mix.NAMES,
@@ -532,9 +541,7 @@ def main():
     if args.rel_floor is not None:
         lookup_mix.REL_FLOOR = args.rel_floor
     if args.candidate_s:
-        lookup_mix.CANDIDATE_S = tuple(float(x) for x in args.candidate_s.split(","))
-        widest = 1.25 * max(lookup_mix.CANDIDATE_S)
-        lookup_mix.S_BOUNDS = (lookup_mix.S_BOUNDS[0], max(lookup_mix.S_BOUNDS[1], widest))
+        set_candidate_widths(float(x) for x in args.candidate_s.split(","))
     if args.lights is not None:
         LIGHTS_OVERRIDES["lights_max"] = args.lights
     if args.eval_rough:

@@ -49,18 +49,10 @@ def turns_note():
     """The shipped table's training turns besides 0 (lookup_mix.json's train_turns_deg) as a
     parenthesis: " (each also turned about +Z by 60, 180 and 300 degrees)"; "" for a table
     fitted at turn 0 only."""
-    import json
-
-    from addon.core import lookup_mix
-    from addon.core.luts import default_lut_dir
-
-    with open(os.path.join(default_lut_dir(), lookup_mix.FILE)) as f:
-        turns = [t for t in json.load(f).get("train_turns_deg", [0.0]) if t]
+    turns = [t for t in table_meta().get("train_turns_deg", [0.0]) if t]
     if not turns:
         return ""
-    words = [f"{t:g}" for t in turns]
-    text = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
-    return f" (each also turned about +Z by {text} degrees)"
+    return f" (each also turned about +Z by {_names(f'{t:g}' for t in turns)} degrees)"
 
 
 def table_meta():
@@ -219,13 +211,12 @@ def changes(rows, old_rows, field, old_code, min_points=0.15):
 
 
 def with_other_pages(rows, pages, field):
-    """Generated bullet: the counts within 3% and 1% over this page's rows and other pages'."""
+    """Generated bullet: the counts within 3% and 1% over this page's rows and other pages'
+    (pages: [(name, rows)], as read_pages returns them)."""
     every = [r for r in rows if r["rough"] >= 0.2]
-    names = []
-    for page in pages:
-        _, other = page_rows(page)
+    for _, other in pages:
         every += [r for r in other if r["rough"] >= 0.2 and field in r]
-        names.append(os.path.relpath(page, ROOT))
+    names = [name for name, _ in pages]
     met3 = sum(max(r[field]) <= 0.03 for r in every)
     met1 = sum(max(r[field]) <= 0.01 for r in every)
     hdris = sorted({r["hdri"] for r in every})
@@ -413,11 +404,40 @@ def zonal_check(hdris, progress):
     return out
 
 
+def read_pages(ap, paths):
+    """[(name relative to the repository, (code, rows))] of the pages at `paths` (page_rows),
+    read once, before anything is measured: a missing page, or one without a table, is a usage
+    error of `ap` rather than a traceback after the renders."""
+    out = []
+    for path in filter(None, (p.strip() for p in paths)):
+        path = os.path.abspath(path)
+        if not os.path.isfile(path):
+            ap.error(f"{path}: no such page")
+        try:
+            out.append((os.path.relpath(path, ROOT), page_rows(path)))
+        except ValueError as e:
+            ap.error(str(e))
+    return out
+
+
 def page_lines(
-    args, hdris, native, group_rows, native_rows, g_img, n_img, seconds, zonal, code, old_page
+    args,
+    hdris,
+    native,
+    group_rows,
+    native_rows,
+    g_img,
+    n_img,
+    seconds,
+    zonal,
+    code,
+    old_page,
+    other_pages=(),
 ):
     """The page's Markdown lines from the measured rows (main; tests/test_accuracy_docs.py
-    builds one from a page's rows). g_img / n_img: whether the images were drawn."""
+    builds one from a page's rows). g_img / n_img: whether the images were drawn. old_page:
+    (name, (code, rows)) of --compare-with or None; other_pages: [(name, (code, rows))] of
+    --with-pages (read_pages)."""
     from addon.cli import _bench_accuracy as acc
 
     cmd = "nice .venv/bin/python tools/make_accuracy_docs.py"
@@ -427,10 +447,10 @@ def page_lines(
         cmd += f" --out {os.path.relpath(args.out, ROOT)}"
     if os.path.abspath(args.img_dir) != os.path.join(ROOT, "docs", "img"):
         cmd += f" --img-dir {args.img_dir}"
-    if args.compare_with:
-        cmd += f" --compare-with {os.path.relpath(args.compare_with, ROOT)}"
-    if args.with_pages:
-        cmd += f" --with-pages {args.with_pages}"
+    if old_page is not None:
+        cmd += f" --compare-with {old_page[0]}"
+    if other_pages:
+        cmd += f" --with-pages {','.join(name for name, _ in other_pages)}"
     meta = table_meta()
     train = meta.get("train_hdris", [])
     in_sample = [h for h in hdris if h in train]
@@ -494,13 +514,14 @@ def page_lines(
     lines += findings(group_rows, native_rows)
     from addon.cli._bench_accuracy import default_field
 
-    if old_page is not None or args.with_pages:
+    if old_page is not None or other_pages:
         lines += ["### Against other pages (generated)", ""]
         if old_page is not None:
-            lines += changes(group_rows, old_page[1], default_field(), old_page[0])
-        if args.with_pages:
-            pages = [os.path.join(ROOT, q.strip()) for q in args.with_pages.split(",") if q.strip()]
-            lines.append(with_other_pages(group_rows, pages, default_field()))
+            old_code, old_rows = old_page[1]
+            lines += changes(group_rows, old_rows, default_field(), old_code)
+        if other_pages:
+            rows_of = [(name, rows) for name, (_, rows) in other_pages]
+            lines.append(with_other_pages(group_rows, rows_of, default_field()))
         lines.append("")
     lines += [
         "### Summary over the HDRIs",
@@ -579,17 +600,9 @@ def main(argv=None):
         help="other pages (comma-separated) whose cases the goal counts include",
     )
     args = ap.parse_args(argv)
-    # the other pages are read now, so that a wrong path fails before the hour of measuring
-    for page in [args.compare_with] * bool(args.compare_with) + args.with_pages.split(","):
-        page = page.strip()
-        if page and not os.path.isfile(page):
-            ap.error(f"{page}: no such page")
-        if page:
-            try:
-                page_rows(page)
-            except ValueError as e:
-                ap.error(str(e))
-    old_page = page_rows(args.compare_with) if args.compare_with else None
+    compared = read_pages(ap, [args.compare_with or ""])
+    old_page = compared[0] if compared else None
+    other_pages = read_pages(ap, args.with_pages.split(","))
 
     from addon.cli import _bench_accuracy as acc
     from addon.cli import progress
@@ -625,6 +638,7 @@ def main(argv=None):
         zonal,
         code,
         old_page,
+        other_pages,
     )
     write_rows(args.out, group_rows, code)
     with open(args.out, "w") as f:

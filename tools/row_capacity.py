@@ -82,7 +82,8 @@ def mu_nodes(spec):
     "theta9" uniform in theta_o = acos(mu_o) (in mu_o denser towards normal incidence), "sqrt9"
     uniform in sqrt(mu_o) (denser towards grazing)."""
     if spec.startswith("sqrt"):
-        return tuple((j / (int(spec[4:]) - 1)) ** 2 for j in range(int(spec[4:])))
+        n = int(spec[4:])
+        return tuple((j / (n - 1)) ** 2 for j in range(n))
     if spec.startswith("theta"):
         nodes = np.cos(np.linspace(np.pi / 2, 0.0, int(spec[5:])))
         return (0.0, *map(float, nodes[1:-1]), 1.0)
@@ -95,8 +96,7 @@ def capacity(rough, ks, kernel_names, node_specs=("9",), widths=None):
     1.25 x the widest (fit_lookup_mix --candidate-s)."""
     saved = lm.MU_NODES, lm.CANDIDATE_S, lm.S_BOUNDS
     if widths:
-        lm.CANDIDATE_S = tuple(widths)
-        lm.S_BOUNDS = (lm.S_BOUNDS[0], max(lm.S_BOUNDS[1], 1.25 * max(widths)))
+        fit.set_candidate_widths(widths)
     try:
         for name in kernel_names:
             kernels.ggx = KERNELS[name]
