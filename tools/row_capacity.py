@@ -185,6 +185,7 @@ def residual_case(rough, name, size=32, table_path=None):
     table = lm.load(path=table_path)["residual"]
     m_1, _ = split_model.fitted_mixtures(alone, normals, refl, mu, rr, table, None)
     return SimpleNamespace(
+        env=env,
         residual=residual,
         alone=alone,
         normals=normals,

@@ -1,0 +1,132 @@
+"""Lobe levels (addon/core/env/lobe_levels.py): the environment prefiltered with the exact lobe
+per (mu_o, orientation), baked by FFT along rows, read as a node group would."""
+
+import numpy as np
+import pytest
+
+from addon.core import lookup_mix
+from addon.core.env import equirect
+from addon.core.env import lobe_levels as ll
+
+
+def _env(seed=0, height=64):
+    rng = np.random.default_rng(seed)
+    return (rng.random((height, 2 * height, 3)) ** 4 * 5.0).astype(np.float32)
+
+
+def _frames(height):
+    d = equirect.directions(height, 2 * height).reshape(-1, 3)
+    east, up = ll.east_up(d)
+    return d, east, up
+
+
+@pytest.mark.parametrize("fresnel", [None, lookup_mix.grazing_excess])
+def test_row_fft_bake_equals_the_direct_sum_at_every_texel(fresnel):
+    env = _env()
+    levels = ll.bake(
+        env, 0.4, height=8, orients=4, mu=ll.mu_nodes(3), source_height=32, fresnel=fresnel
+    )
+    d, east, up = _frames(8)
+    for k, mu in enumerate(levels.mu):
+        for j in range(4):
+            psi = 2.0 * np.pi * j / 4
+            u = np.cos(psi) * up + np.sin(psi) * east
+            want = ll.direct(env, 0.4, d, u, np.full(len(d), mu), 32, fresnel)
+            got = levels.values[k, j].reshape(-1, 3)
+            np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-6 * want.mean())
+
+
+def test_a_constant_environment_gives_the_constant_everywhere():
+    env = np.full((32, 64, 3), 2.5, np.float32)
+    levels = ll.bake(env, 0.3, height=8, orients=4, mu=ll.mu_nodes(3), source_height=16)
+    np.testing.assert_allclose(levels.values, 2.5, rtol=1e-5)
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    v = rng.normal(size=(50, 3))
+    v -= np.minimum(np.sum(v * n, 1), 0.0)[:, None] * 2.0 * n  # v.n >= 0
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    np.testing.assert_allclose(ll.sample(levels, n, v), 2.5, rtol=1e-5)
+
+
+def test_at_normal_incidence_the_lobe_has_no_orientation():
+    levels = ll.bake(_env(2), 0.5, height=8, orients=6, mu=ll.mu_nodes(3), source_height=32)
+    assert levels.mu[-1] == pytest.approx(1.0)
+    top = levels.values[-1]
+    np.testing.assert_allclose(top, np.broadcast_to(top[:1], top.shape), rtol=1e-4)
+    # at grazing it has one: the orientations differ
+    assert np.abs(levels.values[0, 0] - levels.values[0, 3]).max() > 1e-2 * top.mean()
+
+
+def test_orientation_recovers_the_angle_in_the_mirror_directions_frame():
+    d, east, up = _frames(16)
+    keep = np.abs(d[:, 2]) < 0.95
+    d, east, up = d[keep], east[keep], up[keep]
+    psi = np.linspace(0.1, 6.1, len(d))
+    u = np.cos(psi)[:, None] * up + np.sin(psi)[:, None] * east
+    mu = 0.4
+    n = mu * d + np.sqrt(1 - mu * mu) * u
+    got, got_u = ll.orientation(d, n)
+    np.testing.assert_allclose(got, psi, atol=1e-9)
+    np.testing.assert_allclose(got_u, u, atol=1e-9)
+
+
+def test_sample_at_a_texel_centre_on_the_nodes_reads_that_texel():
+    env = _env(3)
+    levels = ll.bake(env, 0.4, height=8, orients=8, mu=ll.mu_nodes(4), source_height=32)
+    d, east, up = _frames(8)
+    idx = np.array([20, 45, 77, 100])
+    k, j = 1, 5
+    psi = 2.0 * np.pi * j / 8
+    u = np.cos(psi) * up[idx] + np.sin(psi) * east[idx]
+    mu = levels.mu[k]
+    n = mu * d[idx] + np.sqrt(1 - mu * mu) * u
+    v = 2.0 * mu * n - d[idx]
+    got = ll.sample(levels, n, v)
+    want = levels.values[k, j].reshape(-1, 3)[idx]
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+
+
+def test_sample_between_nodes_converges_to_the_points_own_lobe():
+    # a smooth environment: the read's interpolation error (texels, psi, mu_o) against the
+    # direct sum at each point's own lobe falls as the levels refine (measured 8.0, 1.5, 0.64%)
+    d = equirect.directions(64, 128)
+    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:] ** 2 + 0.2 * d[..., 1:2] * d[..., 2:]) * [
+        1.0,
+        0.8,
+        0.6,
+    ]
+    env = env.astype(np.float32)
+    rng = np.random.default_rng(4)
+    n = rng.normal(size=(40, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t = np.cross(n, rng.normal(size=(40, 3)))
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    mu = rng.uniform(0.2, 1.0, 40)
+    v = mu[:, None] * n + np.sqrt(1 - mu * mu)[:, None] * t
+    refl = 2.0 * mu[:, None] * n - v
+    _, u = ll.orientation(refl, n)
+    want = ll.direct(env, 0.5, refl, u, mu, 64)
+    errors = []
+    for height, orients, count in ((8, 4, 3), (16, 8, 6), (32, 16, 8)):
+        levels = ll.bake(env, 0.5, height, orients, ll.mu_nodes(count), source_height=64)
+        errors.append(np.abs(ll.sample(levels, n, v) / want - 1.0).max())
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 0.008
+
+
+def test_bad_input_is_refused():
+    env = _env()
+    with pytest.raises(ValueError, match="mu nodes"):
+        ll.mu_nodes(1)
+    with pytest.raises(ValueError, match="source_height"):
+        ll.bake(env, 0.4, height=8, source_height=48)
+    with pytest.raises(ValueError, match="width"):
+        ll.bake(env, 0.4, height=64, source_height=32)
+    bad = env.copy()
+    bad[3, 4, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        ll.bake(bad, 0.4, height=8, source_height=32)
+    bad[3, 4, 1] = -1.0
+    with pytest.raises(ValueError, match="negative"):
+        ll.bake(bad, 0.4, height=8, source_height=32)
