@@ -20,11 +20,12 @@ row's first texel) gives the whole row by circular cross-correlation in azimuth 
 source row): H x J x M kernels, not H x 2H x J x M.
 
 Read (`sample`): a point with mirror direction R, normal n and mu_o = n.v reads psi of the
-direction from R towards n in R's own frame, and blends the 2 x 2 x 2 x 2 neighbours (bilinear in
-the texels as env.equirect.sample_bilinear, linear in psi over the J nodes, linear in mu_o over
-the mu nodes, clamped at the end nodes): what a node group reading the levels as an atlas of
-M x J tiles would compute. Times E_F(mu_o) it is the single scatter (the lobe's Fresnel taken
-at its mean, as rungs 1-3 do).
+direction from R towards n in R's own frame, and blends the 4 x 2 x 2 neighbours (bilinear in
+the texels as env.equirect.sample_bilinear, linear in psi over the J nodes, linear in
+theta_o = acos(mu_o) over the mu nodes, clamped at the end nodes): what a node group reading
+the levels as an atlas of M x J tiles would compute. Times E_F(mu_o) it is the single scatter
+(the lobe's Fresnel taken at its mean, as rungs 1-3 do); levels baked with the grazing lobe's
+Fresnel (bake's fresnel) give the Fresnel split of rungs 4-5 instead.
 """
 
 from __future__ import annotations
@@ -193,10 +194,15 @@ def orientation(refl, n):
 
 
 def _mu_weights(mu, nodes):
-    x = np.clip(mu, nodes[0], nodes[-1])
-    i = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, len(nodes) - 2)
-    f = (x - nodes[i]) / (nodes[i + 1] - nodes[i])
-    return np.stack([i, i + 1], -1), np.stack([1.0 - f, f], -1)
+    """Indices (P, 2) into the ascending mu nodes and weights linear in theta_o = acos(mu_o)
+    between them, clamped at the end nodes (with nodes uniform in theta_o, mu_nodes, a node
+    group's t = theta_o / step)."""
+    theta = np.arccos(np.clip(mu, nodes[0], nodes[-1]))
+    node_theta = np.arccos(np.clip(nodes, -1.0, 1.0))[::-1]  # ascending in theta
+    i = np.clip(np.searchsorted(node_theta, theta, side="right") - 1, 0, len(nodes) - 2)
+    f = (theta - node_theta[i]) / (node_theta[i + 1] - node_theta[i])
+    top = len(nodes) - 1
+    return np.stack([top - i, top - i - 1], -1), np.stack([1.0 - f, f], -1)
 
 
 def sample(levels, n, v):
