@@ -51,10 +51,6 @@ def parse_configs(text):
 
 #: --source: the height the lobe levels' sums run at (0: probe_reference.residual_height).
 SOURCE = {"height": 0}
-#: --split: the lobe rung's error split into its single scatter's parts.
-SPLIT = {"on": False}
-#: --full: lobe levels of the whole environment, no light shaded.
-FULL = {"on": False}
 
 
 def baked(case, rough, config, cache, grazing=False, full=False):
@@ -67,8 +63,9 @@ def baked(case, rough, config, cache, grazing=False, full=False):
         alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
         source = max(SOURCE["height"] or pr.residual_height(alpha), height)
         t0 = time.time()
+        source_env = case.env if full else case.residual
         levels = ll.bake(
-            case.env if full else case.residual,
+            source_env,
             rough,
             height,
             orients,
@@ -107,75 +104,93 @@ def residual_section(name, rough, case, configs, cache):
         print(f"{name}: lobe levels {label(config, levels, seconds)}: {figures(case, est)}")
 
 
-def whole_section(name, rough, case, config, cache, mats):
-    full = FULL["on"]
-    levels, seconds = baked(case, rough, config, cache, full=full)
-    levels_g, seconds_g = baked(case, rough, config, cache, grazing=True, full=full)
-    env = case.env
+#: --modes: which lights go into the lobe levels (the others are shaded by their model).
+MODES = {
+    "schedule": "rung 5's schedule: the lights it keeps in the levels at this roughness",
+    "full": "every light (the whole HDRI in the levels, none shaded)",
+    "ungated": "none (the residual in the levels, every light shaded)",
+}
+
+
+def schedule_gates(bake, rough):
+    """Per light, clamp(c - m_j + 1, 0, 1): c the level coordinate of rough in the bake's
+    levels, m_j its first level without light j (lookup_mix.light_gates of one lookup of
+    width rough); 1 = shaded by the light's model, 0 = in the levels."""
+    arr = light_shading.as_array(bake.lights)
+    c = np.interp(rough, bake.specular_rough, np.arange(len(bake.specular_rough)))
+    return np.clip(c - arr[:, light_shading.FROM_LEVEL] + 1.0, 0.0, 1.0)
+
+
+def mode_gates(mode, bake, rough):
+    count = len(bake.lights)
+    if mode == "schedule":
+        return schedule_gates(bake, rough)
+    return np.zeros(count) if mode == "full" else np.ones(count)
+
+
+def whole_section(name, rough, case, config, modes, mats, source_height):
+    """Lines of --whole: rung 5 and the lobe rung in each mode, per material."""
     config_env = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
-    bake = env_bake.bake_terms(env, config_env)
-    normals, rows, cols = case.normals, case.rows, case.cols
+    bake = env_bake.bake_terms(case.env, config_env)
+    excess = env_bake.extract_lights(case.env, config_env).excess
+    normals, rows, cols, mu = case.normals, case.rows, case.cols, case.mu
     view = np.broadcast_to(pr.VIEW, normals.shape)
-    a_1 = ll.sample(levels, normals, view)
-    a_g = ll.sample(levels_g, normals, view)
-    mu = case.mu
+    height, orients, count = config
+    reads, seconds = {}, {}
+    for mode in modes:
+        gates = mode_gates(mode, bake, rough)
+        source_env = case.residual + sum(
+            (1.0 - gate) * x for gate, x in zip(gates, excess, strict=True)
+        )
+        t0 = time.time()
+        plain, grazing = ll.bake_sets(
+            source_env,
+            rough,
+            height,
+            orients,
+            ll.mu_nodes(count),
+            max(source_height, height),
+            (None, lookup_mix.grazing_excess),
+        )
+        seconds[mode] = time.time() - t0
+        reads[mode] = (gates, ll.sample(plain, normals, view), ll.sample(grazing, normals, view))
+    lights = light_shading.as_array(bake.lights)
     for mat, (r, g, rho) in mats.items():
-        ref, ref_parts = pr.render_exact(env, case.size, rough, r, g, rho)
+        ref, _ = pr.render_exact(case.env, case.size, rough, r, g, rho)
         term_errors.MATERIALS[mat] = (r, g, rho)
         got = term_errors.term_images(bake, case.size, rough, mat)
         total = sum(got.values())
         rr = np.broadcast_to(np.asarray(r, np.float64), normals.shape)
         gg = np.broadcast_to(np.asarray(g, np.float64), normals.shape)
-        _, parts = model.total_albedo(
-            mu, np.full(len(mu), rough), rr, gg, 0 * rr, variant="improved"
-        )
-        lights = light_shading.shade(
-            light_shading.as_array(bake.lights), normals, view, rough, rr, gg
-        ) * (0.0 if full else 1.0)
-        plain = pr._image(a_1 * parts["E_F"] + lights, rows, cols, case.size)
-        split = split_model.fresnel_split(a_1, a_g, rr, parts["E"][:, None], parts["E_F"])
-        split = pr._image(split + lights, rows, cols, case.size)
-        lobe = total - got["single"] + split
-        cells = []
-        for what, image in (
-            ("rung 5", total),
-            ("lobe levels, F at the mean", total - got["single"] + plain),
-            ("lobe levels + grazing lobe levels", total - got["single"] + split),
-        ):
-            rel, mre = (100 * x for x in pr.metrics(image, ref))
-            cells.append(f"{what} {rel:.2f} / {mre:.2f}%")
+        rough_p = np.full(len(mu), rough)
+        _, parts = model.total_albedo(mu, rough_p, rr, gg, 0 * rr, variant="improved")
+        cells = [f"rung 5 {fig(total, ref)}"]
+        for mode, (gates, a_1, a_g) in reads.items():
+            shaded = light_shading.shade(
+                lights,
+                normals,
+                view,
+                rough,
+                rr,
+                gg,
+                gates=np.broadcast_to(gates, (len(mu),) + gates.shape),
+            )
+            single = split_model.fresnel_split(a_1, a_g, rr, parts["E"][:, None], parts["E_F"])
+            image = total - got["single"] + pr._image(single + shaded, rows, cols, case.size)
+            cells.append(f"lobe [{mode}] {fig(image, ref)}")
         print(f"{name} {mat} rough {rough:g}: " + "; ".join(cells), flush=True)
-        if SPLIT["on"]:
-            excess = env_bake.extract_lights(env, config_env).excess
-            exact_lights = sum(pr.single_scatter(x, normals, rough, r, g) for x in excess)
-            exact_res = pr.single_scatter(case.residual, normals, rough, r, g)
-            lobe_res = split - pr._image(lights, rows, cols, case.size)
-            cells = []
-            for what, image, against in (
-                ("single", split, ref_parts["single"]),
-                ("residual", lobe_res, pr._image(exact_res, rows, cols, case.size)),
-                (
-                    "lights' model",
-                    pr._image(lights, rows, cols, case.size),
-                    pr._image(exact_lights, rows, cols, case.size),
-                ),
-                (
-                    "whole, lights exact",
-                    lobe
-                    - pr._image(lights, rows, cols, case.size)
-                    + pr._image(exact_lights, rows, cols, case.size),
-                    ref,
-                ),
-                ("whole, single exact", lobe - split + ref_parts["single"], ref),
-            ):
-                rel, mre = (100 * x for x in pr.metrics(image, against))
-                cells.append(f"{what} {rel:.2f} / {mre:.2f}%")
-            print("  split: " + "; ".join(cells), flush=True)
+    size = height * 2 * height * orients * count * 3 * 2 * 2 / 1e6
+    bakes = ", ".join(f"{m} {seconds[m]:.0f} s" for m in modes)
     print(
-        f"{name} rough {rough:g}: lobe levels {label(config, levels, seconds)}, grazing lobe "
-        f"levels bake {seconds_g:.0f} s",
+        f"{name} rough {rough:g}: lobe levels H {height}, J {orients}, M {count}, plain and "
+        f"grazing {size:.1f} MB as RGB half; bake (both sets) {bakes}",
         flush=True,
     )
+
+
+def fig(a, b):
+    rel, mre = (100 * x for x in pr.metrics(a, b))
+    return f"{rel:.2f} / {mre:.2f}%"
 
 
 def main():
@@ -184,23 +199,25 @@ def main():
     ap.add_argument("--hdris", default="forest,courtyard")
     ap.add_argument("--residual", default="", help="H:J:M,... (docstring)")
     ap.add_argument("--whole", default="", help="H:J:M (docstring)")
+    ap.add_argument("--modes", default="schedule,full", help=f"--whole: of {sorted(MODES)}")
     ap.add_argument("--materials", default="gold,copper,plastic,semiconductor")
     ap.add_argument("--source", type=int, default=0, help="the sums' height (0: the reference's)")
-    ap.add_argument("--split", action="store_true", help="--whole: split the single scatter")
-    ap.add_argument("--full", action="store_true", help="--whole: levels of the whole HDRI")
     args = ap.parse_args()
     SOURCE["height"] = args.source
-    SPLIT["on"] = args.split
-    FULL["on"] = args.full
+    modes = args.modes.split(",")
+    if any(m not in MODES for m in modes):
+        ap.error(f"--modes: of {sorted(MODES)}")
     mats = {k: v for k, v in materials().items() if k in args.materials.split(",")}
     for name in args.hdris.split(","):
         for rough in (float(x) for x in args.rough.split(",")):
             case = residual_case(rough, name)
-            cache = {}
+            alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
+            source = args.source or pr.residual_height(alpha)
             if args.residual:
-                residual_section(name, rough, case, parse_configs(args.residual), cache)
+                residual_section(name, rough, case, parse_configs(args.residual), {})
             if args.whole:
-                whole_section(name, rough, case, parse_configs(args.whole)[0], cache, mats)
+                config = parse_configs(args.whole)[0]
+                whole_section(name, rough, case, config, modes, mats, source)
 
 
 if __name__ == "__main__":

@@ -129,6 +129,12 @@ def bake(env, rough, height=128, orients=16, mu=None, source_height=256, fresnel
     the mu nodes `mu` (default mu_nodes(8)); the sums run over env area-downsampled to
     source_height (probe_reference.residual_height(alpha) is the reference's own). fresnel:
     F(c) weighting the lobe (f_cos; lookup_mix.grazing_excess gives the grazing lobe's levels)."""
+    return bake_sets(env, rough, height, orients, mu, source_height, (fresnel,))[0]
+
+
+def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fresnels=(None,)):
+    """bake for each F(c) of `fresnels` (None: F = 1) in one pass over the kernels: a list of
+    LobeLevels (the plain and the grazing lobe's levels cost about one bake)."""
     height, orients = int(height), int(orients)
     env = np.asarray(env)
     if not np.all(np.isfinite(env[..., :3])):
@@ -147,7 +153,7 @@ def bake(env, rough, height=128, orients=16, mu=None, source_height=256, fresnel
     flat_dirs = dirs.reshape(-1, 3)
     lat = equirect.row_latitudes(height)
     az0 = equirect.column_azimuths(width)[0]
-    out = np.empty((len(mu), orients, height, width, 3), np.float32)
+    outs = [np.empty((len(mu), orients, height, width, 3), np.float32) for _ in fresnels]
     psi = 2.0 * np.pi * np.arange(orients) / orients
     for i in range(height):
         t = np.array([np.cos(lat[i]) * np.cos(az0), np.cos(lat[i]) * np.sin(az0), np.sin(lat[i])])
@@ -156,15 +162,23 @@ def bake(env, rough, height=128, orients=16, mu=None, source_height=256, fresnel
         uu = np.repeat(u, len(mu), axis=0)
         mm = np.tile(mu, orients)
         n, v = frame_at(np.broadcast_to(t, uu.shape), uu, mm)
-        k = f_cos(n, v, mm, flat_dirs, alpha, fresnel).reshape(-1, hs, ws) * omega[None, :, None]
-        albedo = k.sum(axis=(1, 2))
-        k_hat = np.conj(np.fft.rfft(k, axis=2))  # (JM, hs, F)
-        # row value at azimuth shift c: sum_rows sum_m k[m] L[m + c] (cross-correlation)
-        prod = np.einsum("arf,rfc->afc", k_hat, spectrum, optimize=True)
-        row = np.fft.irfft(prod, n=ws, axis=1)[:, ::step]  # (JM, width, 3)
-        row /= np.maximum(albedo, 1e-300)[:, None, None]
-        out[:, :, i] = row.reshape(orients, len(mu), width, 3).transpose(1, 0, 2, 3)
-    return LobeLevels(out, float(rough), mu, int(source_height))
+        base = f_cos(n, v, mm, flat_dirs, alpha) * np.repeat(omega, ws)[None, :]
+        c = None
+        for out, fresnel in zip(outs, fresnels, strict=True):
+            k = base
+            if fresnel is not None:
+                if c is None:
+                    c = np.sqrt(np.clip(0.5 + 0.5 * (v @ flat_dirs.T), 0.0, 1.0))
+                k = base * fresnel(c)
+            k = k.reshape(-1, hs, ws)
+            albedo = k.sum(axis=(1, 2))
+            k_hat = np.conj(np.fft.rfft(k, axis=2))  # (JM, hs, F)
+            # row value at azimuth shift c: sum_rows sum_m k[m] L[m + c] (cross-correlation)
+            prod = np.einsum("arf,rfc->afc", k_hat, spectrum, optimize=True)
+            row = np.fft.irfft(prod, n=ws, axis=1)[:, ::step]  # (JM, width, 3)
+            row /= np.maximum(albedo, 1e-300)[:, None, None]
+            out[:, :, i] = row.reshape(orients, len(mu), width, 3).transpose(1, 0, 2, 3)
+    return [LobeLevels(out, float(rough), mu, int(source_height)) for out in outs]
 
 
 def direct(env, rough, refl, u, mu, source_height=256, fresnel=None):
