@@ -18,6 +18,8 @@ THEORY 5.6 and 10. mu_o = n.v clamped to [0, 1]; R = 2 (n.v) n - v; every input 
 Outputs: Shader = Emission of L (strength 1, so Eevee's own lighting adds nothing), Color = L.
 """
 
+import math
+
 from . import channel, equirect_taps, light
 from ._spec import Graph
 
@@ -286,9 +288,11 @@ TERMS = ("single", "multiple", "diffuse")
 #: row) fitted offline against the exact lobe (addon/core/lookup_mix.py, table "lut:mix_full");
 #: "lights" = rung 5, the bake's extracted lights shaded with the exact BRDF (.IW Light) plus
 #: the residual's levels read by its own fitted lookups ("lut:mix_residual"; the layout must
-#: come from a bake with lights). Measured error and cost of each: docs/beyond_split_sum.md,
-#: docs/accuracy.md.
-LOOKUPS = ("dominant", "reflection", "fitted", "lights")
+#: come from a bake with lights); "lobe" = rung 6, lobe levels (the environment prefiltered
+#: with the exact lobe per mu_o and orientation, addon/core/env/lobe_levels.py; a bake with
+#: EnvConfig.lobe_rough) plus the lights its rows do not keep (.IW Light). Measured error and
+#: cost of each: docs/beyond_split_sum.md, docs/accuracy.md.
+LOOKUPS = ("dominant", "reflection", "fitted", "lights", "lobe")
 #: The default rung (probe, world bakes, build(lookup=None)): chosen on the speed/error front,
 #: docs/accuracy.md. A layout without lights (a bake made without extraction) has nothing for
 #: rung 5 to shade, so the default resolves to rung 4 there (resolve_lookup).
@@ -358,6 +362,106 @@ def _fitted_pair(g, table, mu, rough, n, refl_dir, lay, from_levels=()):
         rows.append((total, total_g))
     mixed = [g.mix(frac, rows[0][i], rows[1][i]) for i in (0, 1)]
     return mixed[0], mixed[1], gates
+
+
+#: The sub-group of one row of rung 6's lobe levels (one per row: its tile size and place are
+#: constants of the layout, like the main group's).
+LOBE_ROW = ".IW Lobe Row"
+
+
+def lobe_row(lay, i):
+    """`.IW Lobe Row <i>`: row i of "env:lobe" (node_images.lobe_atlas) read at mirror direction R
+    for orientation nodes J0, J1 = J0 + 1 (mod J) with weight Fj on J1 and theta nodes Q0, Q0 + 1
+    with weight Fq on Q0 + 1: Plain = sum of the 2 x 2 tiles' bilinear reads of set 0 (F = 1) with
+    weights (1 - Fj or Fj) (1 - Fq or Fq), Grazing = the same of set 1 (the grazing lobe)."""
+    lobe = lay["lobe"]
+    row = lobe["rows"][i]
+    h, m_count = int(row["height"]), int(lobe["mu_count"])
+    g = Graph(f"{LOBE_ROW} {i}", 1, f"Lobe levels of rough {row['rough']:g} (rung 6)")
+    refl_dir = g.add_input("Reflection", "vector", "Mirror direction R", hide_value=True)
+    j0 = g.add_input("J0", "float", "Orientation node below psi")
+    j1 = g.add_input("J1", "float", "Orientation node above psi (mod J)")
+    fj = g.add_input("Fj", "float", "Weight of J1")
+    q0 = g.add_input("Q0", "float", "theta_o node below theta_o (<= M - 2)")
+    fq = g.add_input("Fq", "float", "Weight of Q0 + 1")
+    g.add_output("Plain", "color", "Lobe average, F = 1")
+    g.add_output("Grazing", "color", "Lobe average weighted by the grazing lobe's Fresnel")
+    tile = {
+        "width": 2 * h,
+        "height": h,
+        "atlas_width": lobe["width"],
+        "atlas_height": lobe["height"],
+    }
+    uv = g.group(equirect_taps.build_uv(), Direction=refl_dir)
+    base = _atlas_taps(g, uv, tile)
+    wj = ((j0, g.math("SUBTRACT", 1.0, fj)), (j1, fj))
+    q1 = g.math("ADD", q0, 1.0)
+    wq = ((q0, g.math("SUBTRACT", 1.0, fq)), (q1, fq))
+    for s, name in enumerate(("Plain", "Grazing")):
+        total = None
+        for j, w_j in wj:
+            off_x = g.math("MULTIPLY", j, float(2 * h))
+            for q, w_q in wq:
+                off_y = g.math("MULTIPLY_ADD", q, float(h), float(row["y0"] + s * m_count * h))
+                col = _atlas(g, "env:lobe", base, tile, off_x, off_y)
+                term = g.vmath("SCALE", col, scale=g.math("MULTIPLY", w_j, w_q))
+                total = term if total is None else g.vmath("ADD", total, term)
+        g.set_output(name, total)
+    return g
+
+
+def _lobe_levels(g, n, refl_dir, mu, rough, lay):
+    """Rung 6: (A_1, A_G, gates) from "env:lobe" (node_images.lobe_atlas): psi = atan2(u.e_east,
+    u.e_up) of u = n - (n.R) R in R's equirect frame (e_east = normalize(-R_y, R_x, 0), e_up = R x
+    e_east), x = psi J / (2 pi) wrapped into [0, J); theta_o = atan2(sqrt(1 - mu^2), mu), t =
+    min(theta_o / step, M - 1); each row (.IW Lobe Row) blends its 2 x 2 tiles, the rows blend by
+    their hat weights in roughness (clamped at the end rows), and gates[j] = the same blend of
+    the rows' gates (lobe_levels.sample, split_model.lobe_reads)."""
+    lobe = lay["lobe"]
+    rows = lobe["rows"]
+    j_count, m_count = float(lobe["orients"]), int(lobe["mu_count"])
+    rx, ry, _ = g.separate_xyz(refl_dir)
+    east = g.vmath("NORMALIZE", g.combine_xyz(g.math("MULTIPLY", ry, -1.0), rx, 0.0))
+    up = g.vmath("CROSS_PRODUCT", refl_dir, east)
+    u = g.vmath(
+        "SUBTRACT", n, g.vmath("SCALE", refl_dir, scale=g.vmath("DOT_PRODUCT", n, refl_dir))
+    )
+    psi = g.math("ARCTAN2", g.vmath("DOT_PRODUCT", u, east), g.vmath("DOT_PRODUCT", u, up))
+    x = g.math("WRAP", g.math("MULTIPLY", psi, j_count / (2.0 * math.pi)), j_count, 0.0)
+    j0 = g.math("FLOOR", x)
+    fj = g.math("SUBTRACT", x, j0)
+    j1 = g.math("WRAP", g.math("ADD", j0, 1.0), j_count, 0.0)
+    sin_o = g.math("SQRT", g.math("MULTIPLY_ADD", mu, g.math("MULTIPLY", mu, -1.0), 1.0))
+    theta = g.math("ARCTAN2", sin_o, mu)
+    t = g.math("MINIMUM", g.math("DIVIDE", theta, float(lobe["theta_step"])), float(m_count - 1))
+    q0 = g.math("MINIMUM", g.math("FLOOR", t), float(m_count - 2))
+    fq = g.math("SUBTRACT", t, q0)
+    weights = _hat_weights(g, rough, [float(r["rough"]) for r in rows]) if len(rows) > 1 else [1.0]
+    a_1 = a_g = None
+    count = len(rows[0]["gates"])
+    gates = [0.0] * count
+    for i, w in enumerate(weights):
+        out = g.group(
+            lobe_row(lay, i),
+            label=f"lobe row {i}",
+            Reflection=refl_dir,
+            J0=j0,
+            J1=j1,
+            Fj=fj,
+            Q0=q0,
+            Fq=fq,
+        )
+        plain, grazing = out["Plain"], out["Grazing"]
+        if not isinstance(w, float):
+            plain, grazing = g.vmath("SCALE", plain, scale=w), g.vmath("SCALE", grazing, scale=w)
+        a_1 = plain if a_1 is None else g.vmath("ADD", a_1, plain)
+        a_g = grazing if a_g is None else g.vmath("ADD", a_g, grazing)
+        for j, gate in enumerate(rows[i]["gates"]):
+            if isinstance(w, float):
+                gates[j] = gates[j] + w * float(gate)
+            elif gate:
+                gates[j] = g.math("MULTIPLY_ADD", w, float(gate), gates[j])
+    return a_1, a_g, gates
 
 
 #: Texels per light in "env:lights" (node_images.lights_image) of a layout that does not say
@@ -570,11 +674,18 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
     headroom = g.vmath("MAXIMUM", g.vmath("SUBTRACT", (1.0, 1.0, 1.0), d_prime), (0.0, 0.0, 0.0))
 
     # Single scatter: prefiltered levels along R, linear in roughness between the two nearest.
-    if lookup in ("fitted", "lights"):
+    texels = []
+    if lookup == "lobe":
+        if "lobe" not in lay:
+            raise ValueError("lookup 'lobe' needs a bake with lobe levels (EnvConfig.lobe_rough)")
+        prefiltered, grazing, gates = _lobe_levels(g, n, refl_dir, mu, rough, lay)
+        count = int(lay.get("lights", 0))
+        per = int(lay.get("light_texels", LIGHT_TEXELS_BEFORE))
+        texels = _light_power_texels(g, count, per) if count else []
+    elif lookup in ("fitted", "lights"):
         if lay.get("specular_sampling", "atlas") != "atlas":
             raise ValueError(f"lookup {lookup!r} needs the atlas sampling")
         table = "mix_full" if lookup == "fitted" else "mix_residual"
-        texels = []
         if lookup == "lights":
             count = int(lay.get("lights", 0))
             if count < 1:
@@ -595,7 +706,7 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
             col = g.environment(f"env:spec:{lev}", refl_dir, label=f"specular {lev}")
             term = g.vmath("SCALE", col, scale=w)
             prefiltered = term if prefiltered is None else g.vmath("ADD", prefiltered, term)
-    if lookup in ("fitted", "lights"):
+    if lookup in ("fitted", "lights", "lobe"):
         # Fresnel split F = r + (F - r) (lookup_mix, the grazing lobe): r E M_1 + (E_F - r E) M_G.
         r_e = g.vmath("MINIMUM", g.vmath("SCALE", r_c, scale=e), e_f)
         single = g.vmath(
@@ -606,7 +717,7 @@ def build(layout=None, variant="improved", terms=TERMS, lookup=None):
         )
     else:
         single = g.vmath("MULTIPLY", prefiltered, e_f)
-    if lookup == "lights":
+    if lookup in ("lights", "lobe") and texels:
         powers = [p for p, _ in texels]
         single = g.vmath("ADD", single, _lights(g, n, v, nv, rough, r_c, g_c, powers, gates, per))
 

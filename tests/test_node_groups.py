@@ -594,3 +594,71 @@ def test_fitted_keys_interpolate_in_mu_as_the_core_reads_them(setup):
         assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, rel.max())
         plain = run_spec(graph, images, n, v, base, refl, tint, rough)["Color"]
         assert np.abs(plain - got).max() > 10 * CORE_RTOL * np.abs(got).max(), name
+
+
+def _lobe_setup(roughs=(0.3, 0.6), gates=((0.0, 1.0), (1.0, 1.0)), seed=31):
+    """_lit_setup plus rung 6's rows (env/bake.LobeRow) with random texels (any addressing
+    error, flip or offset of a tile, shows): heights 8 and 4, J = 4 orientations, M = 3 nodes."""
+    from addon.core.env import bake as env_bake
+    from addon.core.env import lobe_levels
+
+    bake, _, _ = _lit_setup()
+    rng = seeded_rng(seed)
+    mu = lobe_levels.mu_nodes(3)
+    rows = []
+    for rough, gate, h in zip(roughs, gates, (8, 4), strict=True):
+        sets = [
+            lobe_levels.LobeLevels(
+                rng.uniform(0.05, 2.0, (3, 4, h, 2 * h, 3)).astype(np.float32), rough, mu, h
+            )
+            for _ in range(2)
+        ]
+        rows.append(env_bake.LobeRow(rough, np.asarray(gate), *sets))
+    bake.lobe = rows
+    images, layout = node_images.node_images(bake)
+    return bake, images, layout
+
+
+@pytest.mark.parametrize("name", ["gold", "semiconductor", "mixed"])
+def test_lobe_rung_matches_the_core(name):
+    """Rung 6 (lookup "lobe"): the group's reads of the lobe atlas (orientation psi in R's
+    equirect frame, theta_o nodes, bilinear texels, rows blended in roughness, the rows' gates
+    on the lights) give split_model's lobe_levels.sample model, at rows, between them and
+    outside them (clamped to the end rows)."""
+    bake, images, layout = _lobe_setup()
+    assert layout["lobe"]["orients"] == 4 and len(layout["lobe"]["rows"]) == 2
+    graph = imageworks_ibl.build(layout, lookup="lobe")
+    n, v = random_points(80, seed=23)
+    base, refl, tint, _ = MATERIALS[name]
+    # from 0.2: at rough 0.1 the tables' E_F of the semiconductor is 0.8% off the exact one in
+    # every rung ("dominant" and "lights" too), which is not the lobe rung's to test
+    for x in (0.2, 0.3, 0.45, 0.6, 0.9):
+        got = run_spec(graph, images, n, v, base, refl, tint, x)["Color"]
+        want = split_model.radiance(bake, n, v, base, refl, tint, x, lookup="lobe")
+        rel = np.abs(got - want) / want
+        assert rel.max() < CORE_RTOL and rel.mean() < CORE_MEAN_RTOL, (name, x, rel.max())
+
+
+def test_lobe_rung_reads_its_own_tiles():
+    """Changing one tile's texels (plain set, row 0, one theta node and orientation) changes
+    exactly the points that read that tile, in the group as in the core."""
+    bake, images, layout = _lobe_setup()
+    graph = imageworks_ibl.build(layout, lookup="lobe")
+    n, v = random_points(200, seed=29)
+    base, refl, tint, _ = MATERIALS["gold"]
+    before = run_spec(graph, images, n, v, base, refl, tint, 0.3)["Color"]
+    want_before = split_model.radiance(bake, n, v, base, refl, tint, 0.3, lookup="lobe")
+    bake.lobe[0].plain.values[1, 2] *= 3.0
+    images, layout = node_images.node_images(bake)
+    after = run_spec(graph, images, n, v, base, refl, tint, 0.3)["Color"]
+    want_after = split_model.radiance(bake, n, v, base, refl, tint, 0.3, lookup="lobe")
+    moved = np.abs(after - before).max(-1) > 1e-9
+    moved_core = np.abs(want_after - want_before).max(-1) > 1e-9
+    assert 0 < moved.sum() < len(n)
+    np.testing.assert_array_equal(moved, moved_core)
+
+
+def test_lobe_rung_needs_lobe_levels(setup):
+    _, _, layout = setup
+    with pytest.raises(ValueError, match="lobe levels"):
+        imageworks_ibl.build(layout, lookup="lobe")

@@ -14,6 +14,7 @@ node_images(bake, lut_dir) -> (images, layout)
     env:M          atlas of the M(n; rough) levels, level l in texel rows [l H, (l + 1) H)
     env:Q          Q(n; rough_i, r_k) by colour channel: tile (x = c W, y = i H), RGBA = the r
                    slices k = 0..3 of channel c (q_atlas)
+    env:lobe       rung 6's lobe levels (bakes with EnvConfig.lobe_rough only; lobe_atlas)
   layout: the sizes and roughness/reflectivity axes node_groups.imageworks_ibl.build() needs.
 
 `bake` follows the environment-bake contract (addon/core/env/bake.py EnvBake): lists of (H, W, 3)
@@ -132,6 +133,51 @@ def specular_atlas(levels, free=None):
     return atlas, directory
 
 
+def lobe_atlas(rows):
+    """Rung 6's rows (env/bake.LobeRow) in one image: row i (height H_i, from texel row y0_i)
+    holds, for set s (0 plain, 1 grazing), theta node q (q = 0 at mu_o = 1, lobe_levels.mu_nodes
+    descending) and orientation j, its (2 H_i x H_i) tile at x = j 2 H_i, y = y0_i + (s M + q)
+    H_i (Blender orientation). Returns (atlas (H, W, 4), layout "lobe")."""
+    first = rows[0].plain
+    m_count, j_count = first.values.shape[:2]
+    for row in rows:
+        if row.plain.values.shape[:2] != (m_count, j_count) or row.grazing.values.shape != (
+            row.plain.values.shape
+        ):
+            raise LayoutError("every lobe row needs the same orientations and mu nodes")
+        if not np.allclose(row.plain.mu, first.mu):
+            raise LayoutError("every lobe row needs the same mu nodes")
+    theta = np.arccos(np.clip(first.mu, -1.0, 1.0))[::-1]
+    if theta[0] > 1e-9 or np.ptp(np.diff(theta)) > 1e-9:
+        raise LayoutError("lobe levels need mu nodes uniform in theta_o from mu_o = 1")
+    width = max(j_count * 2 * row.plain.height for row in rows)
+    height = sum(2 * m_count * row.plain.height for row in rows)
+    atlas = np.zeros((height, width, 4), np.float32)
+    atlas[..., 3] = 1.0
+    meta, y0 = [], 0
+    for row in rows:
+        h = row.plain.height
+        for s, levels in enumerate((row.plain, row.grazing)):
+            for q in range(m_count):
+                for j in range(j_count):
+                    y = y0 + (s * m_count + q) * h
+                    tile = levels.values[m_count - 1 - q, j][::-1]
+                    atlas[y : y + h, j * 2 * h : (j + 1) * 2 * h, :3] = tile
+        meta.append(
+            {"rough": float(row.rough), "height": int(h), "y0": int(y0), "gates": row.gates}
+        )
+        y0 += 2 * m_count * h
+    layout = {
+        "rows": meta,
+        "orients": int(j_count),
+        "mu_count": int(m_count),
+        "theta_step": float(theta[1] - theta[0]),
+        "width": int(width),
+        "height": int(height),
+    }
+    return atlas, layout
+
+
 def lights_image(lights):
     """(1, 3 L, 4) float32: texel 3j = (direction, spread), 3j + 1 = (RGB power, from level),
     3j + 2 = (major axis, aspect) of light j (light_shading.lights_array rows; the solid angle
@@ -196,6 +242,13 @@ def env_images(bake, specular_sampling="atlas"):
         images["env:lights"] = lights_image(lights)
     if spec_layout is not None:
         layout["specular_atlas"] = spec_layout
+    lobe = getattr(bake, "lobe", None)
+    if lobe:
+        images["env:lobe"], layout["lobe"] = lobe_atlas(lobe)
+        for meta in layout["lobe"]["rows"]:  # one gate per light row (padding rows: shaded)
+            gates = np.ones(layout["lights"])
+            gates[: len(meta["gates"])] = meta["gates"][: layout["lights"]]
+            meta["gates"] = [float(x) for x in gates]
     return images, layout
 
 

@@ -77,7 +77,32 @@ def dominant_direction(n, refl_dir, rough, gate=(0.3, 0.25)):
     return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
 
 
-LOOKUPS = ("dominant", "reflection", "fitted", "lights")
+LOOKUPS = ("dominant", "reflection", "fitted", "lights", "lobe")
+
+
+def lobe_reads(bake, n, v, rough):
+    """Rung 6: (A_1, A_G, gates): the lobe levels' plain and grazing averages (P, 3) and the
+    lights' gates (P, L), each the rows' hat blend in roughness (clamped at the end rows) of
+    lobe_levels.sample and of the rows' gates (env/bake.LobeRow)."""
+    from .env import lobe_levels
+
+    rows = getattr(bake, "lobe", None)
+    if not rows:
+        raise ValueError("lookup 'lobe' needs a bake with lobe levels (EnvConfig.lobe_rough)")
+    w = _hat(rough, [row.rough for row in rows])
+    a_1 = np.zeros((len(n), 3))
+    a_g = np.zeros((len(n), 3))
+    count = 0 if bake.lights is None else np.asarray(bake.lights).shape[0]
+    gates = np.zeros((len(n), count))
+    for i, row in enumerate(rows):
+        if not np.any(w[:, i] > 0):
+            continue
+        a_1 += w[:, i, None] * lobe_levels.sample(row.plain, n, v)
+        a_g += w[:, i, None] * lobe_levels.sample(row.grazing, n, v)
+        g = np.ones(count)
+        g[: len(row.gates)] = row.gates[:count]
+        gates += w[:, i, None] * g[None, :]
+    return a_1, a_g, gates
 
 
 def fitted_mixtures(bake, n, refl_dir, mu, rough, table, free_rough=None):
@@ -121,7 +146,9 @@ def radiance(
     the dominant direction / R; "fitted" reads the fitted pair of table "full", "lights" the
     pair of table "residual" from the bake's (residual) levels plus the bake's lights shaded
     exactly (light_shading.shade); both fitted rungs split the Fresnel, r E M_1 + (E_F - r E)
-    M_G (lookup_mix, the grazing lobe). mix_tables: {name: table} (default lookup_mix.load())."""
+    M_G (lookup_mix, the grazing lobe); "lobe" (rung 6) reads the bake's lobe levels (lobe_reads)
+    with the same split, plus the lights its rows do not keep, shaded exactly. mix_tables:
+    {name: table} (default lookup_mix.load())."""
     if lookup not in LOOKUPS:
         raise ValueError(f"unknown specular lookup {lookup!r}: use one of {LOOKUPS}")
     n = np.asarray(normals, np.float64)
@@ -139,7 +166,11 @@ def radiance(
     _, parts = model.total_albedo(mu, rough, r, g, np.zeros_like(r), variant="improved")
     e = parts["E"][:, None]
     p, m, q = env_terms(bake, n, refl_dir, rough, r)
-    if lookup in ("fitted", "lights"):
+    lobe_gates = None
+    if lookup == "lobe":
+        a_1, a_g, lobe_gates = lobe_reads(bake, n, v, rough)
+        single = fresnel_split(a_1, a_g, r, e, parts["E_F"])
+    elif lookup in ("fitted", "lights"):
         tables = mix_tables or lookup_mix.load()
         table = tables["full" if lookup == "fitted" else "residual"]
         free_rough = free_rough_of(bake) if lookup == "lights" else None
@@ -148,6 +179,10 @@ def radiance(
     else:
         single = p * parts["E_F"]
     out = single + (1.0 - e) * parts["F_ms"] * m
+    if lookup == "lobe" and lobe_gates.shape[1]:
+        out += light_shading.shade(
+            light_shading.as_array(bake.lights), n, v, rough, r, g, gates=lobe_gates
+        )
     if lookup == "lights":
         if getattr(bake, "lights", None) is None:
             raise ValueError("lookup 'lights' needs a bake with extracted lights")

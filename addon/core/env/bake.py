@@ -150,6 +150,14 @@ class EnvConfig:
     #: roughness range keeps a contiguous subset (addon.core.scene_needs); EnvBake.specular_rough
     #: then lists the kept levels' roughness. Empty diffuse_rough/diffuse_r skip the Q term.
     specular_keep: tuple | None = None
+    #: Rung 6 (lobe levels, lobe_levels.py): the roughness values to bake lobe levels at
+    #: (empty: none). Needs lights_max > 0: at each row, the lights the schedule above keeps in
+    #: the levels (light_from_levels) go into its lobe levels, the others are shaded exactly
+    #: (docs/beyond_split_sum.md "Lobe levels"). Sizes: lobe_height(rough), lobe_orients
+    #: orientations, lobe_mu nodes in theta_o.
+    lobe_rough: tuple = ()
+    lobe_orients: int = 16
+    lobe_mu: int = 8
 
     def to_json(self):
         d = dataclasses.asdict(self)
@@ -171,6 +179,10 @@ class EnvConfig:
             d["specular_keep"] = [int(i) for i in self.specular_keep]
         else:
             del d["specular_keep"]  # the default: config hashes of earlier bakes stay valid
+        if self.lobe_rough:
+            d["lobe_rough"] = [float(r) for r in self.lobe_rough]
+        else:
+            del d["lobe_rough"], d["lobe_orients"], d["lobe_mu"]  # off: earlier hashes stay
         return d
 
 
@@ -195,6 +207,8 @@ class EnvBake:
     #: None: no copies (no lights, or the option off).
     specular_free: list | None = None
     lights_free_rough: float | None = None
+    #: Rung 6's rows (EnvConfig.lobe_rough): LobeRow per roughness, ascending; None: none.
+    lobe: list | None = None
 
     def images(self):
         """(name, kind, params, image) for every stored image, in file order."""
@@ -211,6 +225,15 @@ class EnvBake:
             for j, r in enumerate(self.diffuse_r):
                 params = {"i_rough": i, "j_r": j, "rough": rough, "r": r}
                 out.append((f"diffuse_{i}_{j}", "diffuse", params, self.diffuse[i][j]))
+        for i, row in enumerate(self.lobe or []):
+            params = {"row": i, "rough": row.rough, "gates": [float(x) for x in row.gates]}
+            params["mu"] = [float(x) for x in row.plain.mu]
+            params["source_height"] = row.plain.source_height
+            for which in ("plain", "grazing"):
+                tiles = getattr(row, which).values  # (M, J, H, 2H, 3) -> (M H, J 2H, 3)
+                m, j, h, w, _ = tiles.shape
+                flat = tiles.transpose(0, 2, 1, 3, 4).reshape(m * h, j * w, 3)
+                out.append((f"lobe_{i}_{which}", f"lobe_{which}", dict(params), flat))
         return out
 
     def nbytes(self):
@@ -286,6 +309,7 @@ class EnvBake:
         info = {k: man[k] for k in ("source", "config", "bright_texels") if k in man}
         free = [imgs.get(f"specular_free_{i}") for i in range(n_s)]
         free = free if any(f is not None for f in free) else None
+        lobe = _load_lobe_rows(man, imgs)
         return cls(
             specular=[imgs[f"specular_{i}"] for i in range(n_s)],
             specular_rough=man["specular_rough"],
@@ -298,7 +322,82 @@ class EnvBake:
             lights=None if man.get("lights") is None else np.asarray(man["lights"], np.float64),
             specular_free=free,
             lights_free_rough=man.get("lights_free_rough") if free else None,
+            lobe=lobe,
         )
+
+
+@dataclasses.dataclass
+class LobeRow:
+    """One roughness row of rung 6: lobe levels of the environment with the lights that the
+    schedule keeps in the levels at `rough` (gates[j] = 0: light j in the levels, 1: shaded
+    exactly), F = 1 (plain) and the grazing lobe's Fresnel (grazing)."""
+
+    rough: float
+    gates: np.ndarray
+    plain: object
+    grazing: object
+
+
+def _load_lobe_rows(man, imgs):
+    from .lobe_levels import LobeLevels
+
+    entries = sorted(
+        (e for e in man["images"] if e["kind"] == "lobe_plain"), key=lambda e: e["row"]
+    )
+    rows = []
+    for e in entries:
+        mu = np.asarray(e["mu"], np.float64)
+        sets = []
+        for which in ("plain", "grazing"):
+            flat = imgs[f"lobe_{e['row']}_{which}"]
+            m = len(mu)
+            h = flat.shape[0] // m
+            j = flat.shape[1] // (2 * h)
+            tiles = flat.reshape(m, h, j, 2 * h, 3).transpose(0, 2, 1, 3, 4)
+            sets.append(LobeLevels(np.ascontiguousarray(tiles), e["rough"], mu, e["source_height"]))
+        rows.append(LobeRow(float(e["rough"]), np.asarray(e["gates"], np.float64), *sets))
+    return rows or None
+
+
+def lobe_height(rough):
+    """Height of rung 6's lobe levels at `rough`: 128 below rough 0.35 (alpha < 0.12), else 64
+    (measured with tools/lobe_levels.py: rough 0.2's residual 2.07 / 1.88% relL2 / MRE at 64,
+    0.68 / 0.71% at 128; rough 0.5's 0.41 / 0.53% at 32, 0.28 / 0.40% at 64, on forest)."""
+    return 128 if rough < 0.35 else 64
+
+
+def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
+    """Rung 6's LobeRow per config.lobe_rough (lobe_levels.bake_sets): the residual of the
+    extraction plus the lights kept in the levels at that roughness; summed at the rows'
+    height (source_height = height: 2.6 x faster than the reference's 256 at rough 0.2, for
+    0.68 / 0.71% against 0.52 / 0.51% on forest's residual)."""
+    from .. import lookup_mix
+    from . import lobe_levels
+
+    rows = []
+    for rough in sorted(float(r) for r in config.lobe_rough):
+        if not 0.0 < rough <= 1.0:
+            raise ValueError(f"lobe_rough values must lie in (0, 1], got {rough}")
+        c = float(np.interp(rough, level_rough, np.arange(len(level_rough))))
+        gates = np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
+        src = np.array(ext.residual, np.float32)
+        for gate, excess in zip(gates, ext.excess, strict=True):
+            if gate < 1.0:
+                src += np.float32(1.0 - gate) * excess
+        height = lobe_height(rough)
+        if progress:
+            progress(f"lobe levels at rough {rough:g}: {height} x {2 * height}")
+        plain, grazing = lobe_levels.bake_sets(
+            src,
+            rough,
+            height,
+            config.lobe_orients,
+            lobe_levels.mu_nodes(config.lobe_mu),
+            height,
+            (None, lookup_mix.grazing_excess),
+        )
+        rows.append(LobeRow(rough, gates, plain, grazing))
+    return rows
 
 
 def source_sha256(source):
@@ -411,7 +510,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
     pyr = hdri_mod.pyramid(residual)
     work_h = image.shape[0]
     levels = levels_of(image, cfg)
-    extracted, free_idx = None, []
+    extracted, free_idx, lobe = None, [], None
     sources = [(list(range(len(levels))), image, pyr, lights)]  # (level indices, source...)
     if cfg.lights_max > 0:
         ext = extract_lights(image, cfg)
@@ -447,6 +546,10 @@ def bake_terms(image, config=EnvConfig(), progress=None):
         if progress:
             share = ext.lights_energy / max(ext.total_energy, 1e-300)
             progress(f"{len(ext.lights)} lights extracted ({100 * share:.1f}% of the energy)")
+        if cfg.lobe_rough:
+            lobe = bake_lobe_rows(image, ext, from_level, [lv[0] for lv in levels], cfg, progress)
+    elif cfg.lobe_rough:
+        raise ValueError("lobe levels (lobe_rough) need light extraction (lights_max > 0)")
     specular = [None] * len(levels)
     specular_free = [None] * len(levels) if free_idx else None
     for idx, src, src_pyr, src_bright in sources:
@@ -500,6 +603,7 @@ def bake_terms(image, config=EnvConfig(), progress=None):
         specular=specular,
         specular_rough=[lv[0] for lv in levels],
         lights=extracted,
+        lobe=lobe,
         specular_free=specular_free,
         lights_free_rough=cfg.lights_free_rough if specular_free is not None else None,
         multiple=multiple,
