@@ -74,6 +74,25 @@ def default_layout():
     }
 
 
+def default_lobe_layout(lights=0, roughs=(0.3,), orients=16, mu_count=8, mu_lo=0.15):
+    """layout["lobe"] of rung 6's rows at `roughs` with the bake's defaults (node_images.
+    lobe_atlas; env/bake.lobe_height: 128 below rough 0.35, else 64), every light shaded: for
+    builds without a bake (benches, tests)."""
+    rows, y0 = [], 0
+    for r in roughs:
+        h = 128 if r < 0.35 else 64
+        rows.append({"rough": float(r), "height": h, "y0": y0, "gates": [1.0] * lights})
+        y0 += 2 * mu_count * h
+    return {
+        "rows": rows,
+        "orients": orients,
+        "mu_count": mu_count,
+        "theta_step": math.acos(mu_lo) / (mu_count - 1),
+        "width": max(orients * 2 * r["height"] for r in rows),
+        "height": y0,
+    }
+
+
 def _hat_weights(g, x, nodes):
     """Piecewise-linear hat weight of each node of the sorted list `nodes` at x."""
     out = []

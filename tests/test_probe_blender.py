@@ -233,6 +233,55 @@ def test_fitted_rungs_render_as_evaluated(engine, rtol, lookup):
     assert excess.max() < 0.0, (engine, lookup, rel.max(), excess.max())
 
 
+def lobe_bake():
+    """lit_bake plus rung 6's rows at rough 0.3 and 0.45 (PARAMS' 0.37 blends both), lobe levels
+    of a smooth map (lobe_levels.bake_sets at 16 x 32, 8 orientations, 4 theta nodes): the
+    first keeps the sun in its levels (gate 0), the second shades both lights."""
+    from addon.core import lookup_mix
+    from addon.core.env import bake as env_bake
+    from addon.core.env import lobe_levels
+    from addon.core.env.equirect import directions
+
+    b = lit_bake()
+    d = directions(32, 64)
+    val = 1.0 + 0.5 * d[..., 0] + 0.3 * d[..., 2] + 0.2 * d[..., 1] * d[..., 0]
+    env = np.stack([val, 0.8 * val + 0.1 * d[..., 2], 1.2 - 0.3 * d[..., 1]], -1)
+    rows = []
+    for rough, gates in ((0.3, (0.0, 1.0)), (0.45, (1.0, 1.0))):
+        sets = lobe_levels.bake_sets(
+            env.astype(np.float32),
+            rough,
+            16,
+            8,
+            lobe_levels.mu_nodes(4),
+            32,
+            (None, lookup_mix.grazing_excess),
+        )
+        rows.append(env_bake.LobeRow(rough, np.asarray(gates), *sets))
+    b.lobe = rows
+    return b
+
+
+@pytest.mark.parametrize("engine,rtol", [("eevee", EEVEE_RTOL), ("cycles", CYCLES_LIGHTS_RTOL)])
+def test_lobe_rung_renders_as_evaluated(engine, rtol):
+    """Rung 6 (lobe levels read from one atlas with Closest taps, two rows, the lights gated by
+    the rows) in Eevee and Cycles: the lights rung's tolerances (film precision, and in Eevee
+    the interpolated normals times the highlight's slope)."""
+    from addon.blender import probe
+
+    bake = lobe_bake()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, f"probe_{engine}_lobe.exr")
+        pixels, arrays, graph = probe.render_probe(bake, PARAMS, SIZE, engine, out, lookup="lobe")
+    want, core, _ = expected(arrays, graph, SIZE)
+    rel = np.abs(pixels[core][:, :3] - want) / np.abs(want)
+    print(engine, "lobe max rel", rel.max(), "mean rel", rel.mean())
+    if engine == "eevee":
+        rtol = rtol + NORMAL_ERR * normal_slope(arrays, graph, core)[:, None]
+    excess = rel - rtol
+    assert excess.max() < 0.0, (engine, rel.max(), excess.max())
+
+
 def sampling_graph():
     """Channels: R = Environment Texture Linear along R, G = the same with Closest,
     B = Image Texture Closest at the node-computed equirect UV of R (the group's own mapping)."""

@@ -43,8 +43,9 @@ def ensure_tree(idblock):
 
 #: Rungs whose group does not fit Cycles' SVM stack on any version ("out of SVM stack space",
 #: renders black; bpy 5.0.1, tests/test_probe_blender.py): rung 4 with its six lookups per
-#: row and rung 5 with its lights and their gates.
-OSL_LOOKUPS = ("fitted", "lights")
+#: row and rung 5 with its lights and their gates. Rung 6 (lobe levels and the same lights) is
+#: taken to need it too (not measured on SVM).
+OSL_LOOKUPS = ("fitted", "lights", "lobe")
 
 
 def cycles_shading_system_for_group(lookup=None):

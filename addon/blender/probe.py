@@ -131,15 +131,19 @@ def render_probe(
 LIGHTS_MAX = DEFAULT_LIGHTS
 
 
-def bake_from_hdri(path, progress=None, lights=None):
+def bake_from_hdri(path, progress=None, lights=None, lobe_rough=()):
     """The environment bake (addon/core/env/bake.py, issue 3) of an HDRI file; lights=True
     extracts the lights (rung 5: EnvConfig.lights_max = LIGHTS_MAX); None: when the default
-    rung shades them (imageworks_ibl.DEFAULT_LOOKUP == "lights")."""
+    rung shades them (imageworks_ibl.DEFAULT_LOOKUP == "lights"). lobe_rough: rung 6's rows
+    (EnvConfig.lobe_rough; they extract the lights too)."""
     from ..core.env import bake as env_bake
 
     if lights is None:
         lights = package().imageworks_ibl.DEFAULT_LOOKUP == "lights"
-    cfg = env_bake.EnvConfig(lights_max=LIGHTS_MAX if lights else 0)
+    lights = lights or bool(lobe_rough)
+    cfg = env_bake.EnvConfig(
+        lights_max=LIGHTS_MAX if lights else 0, lobe_rough=tuple(float(r) for r in lobe_rough)
+    )
     return env_bake.bake_environment(path, cfg, progress=progress)
 
 
@@ -148,7 +152,8 @@ def run_cli(args):
 
     progress(f"baking the environment of {args.hdri}")
     lookup = getattr(args, "lookup", None) or package().imageworks_ibl.DEFAULT_LOOKUP
-    bake = bake_from_hdri(args.hdri, progress, lights=lookup == "lights")
+    lobe = (args.roughness,) if lookup == "lobe" else ()
+    bake = bake_from_hdri(args.hdri, progress, lights=lookup == "lights", lobe_rough=lobe)
     params = {
         "Base Color": args.albedo,
         "Reflectivity": args.reflectivity,

@@ -26,8 +26,12 @@ def _images(graph, bpy):
 
 def _changed(layout, lookup):
     lay = dict(layout)
-    if lookup == "lights":
+    if lookup in ("lights", "lobe"):
         lay["lights"] = 2
+        if lookup == "lobe":
+            lay["lobe"] = dict(
+                lay["lobe"], rows=[dict(r, gates=[1.0] * 2) for r in lay["lobe"]["rows"]]
+            )
     else:
         rough = list(lay["specular_rough"])
         lay["specular_rough"] = sorted(rough + [0.35])
@@ -45,6 +49,8 @@ def run(args, progress):
     for lookup in ibl.LOOKUPS:
         layout = ibl.default_layout()
         layout["lights"] = 3
+        if lookup == "lobe":
+            layout["lobe"] = ibl.default_lobe_layout(3)
         graph = ibl.build(layout, lookup=lookup)
         changed = ibl.build(_changed(layout, lookup), lookup=lookup)
         first, again = [], []

@@ -103,6 +103,8 @@ def run(args, progress):
     for lookup in ibl.LOOKUPS:
         layout = ibl.default_layout()
         layout["lights"] = 3
+        if lookup == "lobe":
+            layout["lobe"] = ibl.default_lobe_layout(3)
         graph = ibl.build(layout, lookup=lookup)
         print(
             f"node group size (default layout, lookup {lookup}): group, own nodes, "
@@ -126,6 +128,10 @@ def run(args, progress):
     progress(f"baking {hdri[0]}")
     bake = env_bake.bake_environment(hdri[0])
     lit = env_bake.bake_environment(hdri[0], env_bake.EnvConfig(lights_max=probe.LIGHTS_MAX))
+    progress(f"baking {hdri[0]} with rung 6's lobe levels at rough 0.3")
+    lobe = env_bake.bake_environment(
+        hdri[0], env_bake.EnvConfig(lights_max=probe.LIGHTS_MAX, lobe_rough=(0.3,))
+    )
     params = dict(GOLD, Roughness=0.3, **{"Base Color": (0.0, 0.0, 0.0)})
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -136,7 +142,7 @@ def run(args, progress):
                 mat = _metallic_material(params)
             else:
                 lookup = label[3:]
-                src = lit if lookup == "lights" else bake
+                src = {"lights": lit, "lobe": lobe}.get(lookup, bake)
                 group, arrays, _, graph = probe.group_for_bake(src, lookup=lookup)
                 mat = probe.material_with_group(group, params)
             scene.add_sphere(sc, mat)

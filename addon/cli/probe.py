@@ -53,12 +53,15 @@ def add_arguments(p):
     p.add_argument("--roughness", type=float, default=None, help="roughness (default 0.3)")
     p.add_argument(
         "--lookup",
-        choices=("lights", "fitted", "dominant", "reflection"),
+        choices=("lobe", "lights", "fitted", "dominant", "reflection"),
         default=None,
         help="issue 4's quality ladder, how the single-scatter term reads the environment: "
-        "extracted lights shaded with the exact BRDF plus three fitted lookups of the residual "
-        "(rung 5, the default), three fitted lookups (rung 4), the dominant direction (rung 2), "
-        "the mirror direction R (rung 1, the talk); measured: docs/accuracy.md",
+        "lobe levels, the environment prefiltered with the exact lobe per view angle and "
+        "orientation, baked at --roughness (rung 6, the most accurate, slower to bake), "
+        "extracted lights shaded with the exact BRDF plus six fitted lookups of the residual "
+        "(rung 5, the default), six fitted lookups (rung 4), the dominant direction (rung 2), "
+        "the mirror direction R (rung 1, the talk); measured: docs/accuracy.md, "
+        "docs/beyond_split_sum.md",
     )
     p.add_argument("--size", type=int, default=64, help="image width and height in pixels")
     p.add_argument("--engine", choices=("eevee", "cycles"), default="eevee")
