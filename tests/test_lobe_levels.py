@@ -130,3 +130,38 @@ def test_bad_input_is_refused():
     bad[3, 4, 1] = -1.0
     with pytest.raises(ValueError, match="negative"):
         ll.bake(bad, 0.4, height=8, source_height=32)
+
+
+def test_a_bake_with_lobe_rows_stores_and_loads_them(tmp_path):
+    """EnvConfig.lobe_rough bakes rung 6's rows (the lights the schedule keeps at that roughness
+    in the levels); EnvBake.write / load keep them exactly; roughness below LOBE_MIN_ROUGH and a
+    bake without light extraction are refused."""
+    from addon.core.env import bake as env_bake
+
+    d = equirect.directions(64, 128)
+    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env[20:22, 40:42] = 400.0  # a small bright light
+    env = env.astype(np.float32)
+    small = dict(
+        specular_levels=5,
+        specular_heights=(32, 16, 8, 8),
+        multiple_height=8,
+        diffuse_height=8,
+        lights_max=2,
+        lobe_orients=4,
+        lobe_mu=3,
+    )
+    with pytest.raises(ValueError, match="rung 5"):
+        env_bake.bake_terms(env, env_bake.EnvConfig(lobe_rough=(0.1,), **small))
+    with pytest.raises(ValueError, match="light extraction"):
+        env_bake.bake_terms(env, env_bake.EnvConfig(**dict(small, lights_max=0, lobe_rough=(0.5,))))
+    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **small)
+    baked = env_bake.bake_terms(env, cfg)
+    (row,) = baked.lobe
+    assert row.rough == 0.5 and row.plain.values.shape == (3, 4, 64, 128, 3)
+    assert len(row.gates) == np.count_nonzero(np.any(baked.lights[:, 4:7] > 0, axis=1))
+    baked.write(tmp_path)
+    again = env_bake.EnvBake.load(tmp_path)
+    np.testing.assert_array_equal(again.lobe[0].plain.values, row.plain.values)
+    np.testing.assert_array_equal(again.lobe[0].grazing.values, row.grazing.values)
+    np.testing.assert_array_equal(again.lobe[0].gates, row.gates)

@@ -35,6 +35,7 @@ def args(**over):
         ({"--roughness": "1.2"}, "--roughness must lie in"),
         ({"--size": "0"}, "--size must be between"),
         ({"--out": "/tmp/x.png"}, "--out must name an .exr"),
+        ({"--lookup": "lobe", "--roughness": "0.1"}, "--lookup lobe needs --roughness >= 0.15"),
     ],
 )
 def test_bad_arguments_give_a_clear_error(over, message, capsys):
@@ -67,3 +68,10 @@ def test_preset_fills_and_flags_override():
     b = SimpleNamespace(preset=None, reflectivity=None, edgetint=None, albedo=None, roughness=None)
     resolve_material(b)
     assert (b.reflectivity, b.roughness) == (DEFAULTS["reflectivity"], DEFAULTS["roughness"])
+
+
+def test_lobe_roughness_bound_agrees_with_the_bake():
+    from addon.cli import probe
+    from addon.core.env import bake
+
+    assert probe.LOBE_MIN_ROUGH == bake.LOBE_MIN_ROUGH

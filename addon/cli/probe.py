@@ -16,6 +16,9 @@ DEFAULTS = {
     "albedo": (0.0, 0.0, 0.0),
     "roughness": 0.3,
 }
+#: env/bake.LOBE_MIN_ROUGH (kept here so that validation runs before numpy and bpy; a test
+#: checks they agree).
+LOBE_MIN_ROUGH = 0.15
 HELP = "render the standard probe sphere with the node group (Eevee or Cycles) to an EXR"
 
 
@@ -100,6 +103,11 @@ def validate(args):
             raise ValueError(f"--{name} values must lie in [0, 1], got {list(vals)}")
     if not 0.0 <= args.roughness <= 1.0:
         raise ValueError(f"--roughness must lie in [0, 1], got {args.roughness}")
+    if args.lookup == "lobe" and args.roughness < LOBE_MIN_ROUGH:
+        raise ValueError(
+            f"--lookup lobe needs --roughness >= {LOBE_MIN_ROUGH} (its lobe levels would be "
+            f"coarser than the lobe), got {args.roughness}; use --lookup lights"
+        )
     if args.size < 1 or args.size > 8192:
         raise ValueError(f"--size must be between 1 and 8192 pixels, got {args.size}")
     if args.samples < 1:

@@ -359,6 +359,12 @@ def _load_lobe_rows(man, imgs):
     return rows or None
 
 
+#: Rung 6's lobe levels need a lobe a few texels wide: below this roughness (alpha 0.0225, a
+#: lobe of about 2.6 degrees against 128 rows' 1.4-degree texels) they are refused (rung 5
+#: serves sharper materials).
+LOBE_MIN_ROUGH = 0.15
+
+
 def lobe_height(rough):
     """Height of rung 6's lobe levels at `rough`: 128 below rough 0.35 (alpha < 0.12), else 64
     (measured with tools/lobe_levels.py: rough 0.2's residual 2.07 / 1.88% relL2 / MRE at 64,
@@ -376,8 +382,11 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
 
     rows = []
     for rough in sorted(float(r) for r in config.lobe_rough):
-        if not 0.0 < rough <= 1.0:
-            raise ValueError(f"lobe_rough values must lie in (0, 1], got {rough}")
+        if not LOBE_MIN_ROUGH <= rough <= 1.0:
+            raise ValueError(
+                f"lobe levels (rung 6) need a roughness in [{LOBE_MIN_ROUGH}, 1], got {rough}: "
+                "below it use rung 5 (lookup 'lights')"
+            )
         c = float(np.interp(rough, level_rough, np.arange(len(level_rough))))
         gates = np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
         src = np.array(ext.residual, np.float32)
