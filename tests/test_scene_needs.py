@@ -266,3 +266,28 @@ def test_a_bake_without_the_wide_levels_a_rough_materials_lookups_read_asks_for_
     planned = sn.plan_bake([M("gold", roughness=0.6, **GOLD)])
     later = [M("gold", roughness=0.9, **GOLD)]
     assert any("lookups read" in m for m in sn.uncovered(planned, later))
+
+
+def test_rung_6_bakes_lobe_levels_at_the_materials_roughness():
+    """Quality "lobe" (rung 6): rows at the materials' roughness values (rough < 0.15 read at
+    the row 0.15, with a reason), the grid over the range when a roughness is unknown or there
+    are more than LOBE_MAX_ROWS values; other rungs bake none; the plan stores them and a
+    material moved off the rows asks for a rebake."""
+    a = M("a", roughness=0.3)
+    b = M("b", roughness=0.55)
+    plan = sn.plan_bake([a, b], lookup="lobe")
+    assert plan.lobe_rough == (0.3, 0.55)
+    assert plan.config().lobe_rough == (0.3, 0.55)
+    assert "lobe levels at rough 0.3, 0.55" in plan.summary()
+    assert sn.plan_bake([a, b]).lobe_rough == ()
+    sharp = sn.plan_bake([M("mirror", roughness=0.05), b], lookup="lobe")
+    assert sharp.lobe_rough == (0.15, 0.55)
+    assert any("mirror" in r and "Lights quality" in r for r in sharp.reasons)
+    unknown = sn.plan_bake([M("t", roughness=None)], lookup="lobe")
+    assert unknown.lobe_rough == sn.LOBE_GRID
+    many = [M(str(i), roughness=0.2 + 0.1 * i) for i in range(6)]
+    assert sn.plan_bake(many, lookup="lobe").lobe_rough == (0.2, 0.3, 0.5, 0.75)
+    assert sn.BakePlan.from_json(plan.to_json()) == plan
+    assert sn.uncovered(plan, [a, b], lookup="lobe") == []
+    moved = sn.uncovered(plan, [a, M("b", roughness=0.6)], lookup="lobe")
+    assert any("lobe levels are baked at rough 0.3, 0.55" in m for m in moved)

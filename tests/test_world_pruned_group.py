@@ -332,3 +332,28 @@ def test_cycles_with_svm_is_warned_about_for_the_lights_rung(bl, tmp_path):
 
     compat.set_engine(scene, "eevee")
     assert bake_world.bake_coverage(scene) == []
+
+
+def test_lobe_quality_bakes_the_materials_rows_and_builds_rung_6(bl, tmp_path):
+    """Quality "Lobe Levels" (rung 6): a bake with no Imageworks material has no rows and its
+    group falls back to the rung the layout supports; with the gold material the bake holds
+    lobe levels at its roughness (env:lobe) and the group reads them (.IW Lobe Row 0), Eevee
+    renders it, and a roughness moved off the row asks for a rebake."""
+    bpy, bake_world, datablocks = bl
+    world, first, group, mat, gn, _ = _scene_with_group_material(bpy, bake_world, tmp_path, "LOBE")
+    assert first["layout"]["lookup"] == "lobe" and "lobe" not in first["layout"]
+    assert ".IW Lobe Row 0" not in bpy.data.node_groups
+    out = bake_world.bake_world(bpy.context.scene)
+    assert "env:lobe" in out["images"] and out["plan"]["lobe_rough"] == [0.4]
+    (row,) = out["layout"]["lobe"]["rows"]
+    assert row["rough"] == pytest.approx(0.4) and row["height"] == H  # clamped to the world's
+    assert ".IW Lobe Row 0" in bpy.data.node_groups
+    assert bake_world.bake_coverage(bpy.context.scene) == []
+    bpy.context.scene.world = None  # only the bake lights the sphere (film transparent)
+    img = _render(bpy, "eevee", str(tmp_path / "lobe.exr"))
+    sphere = img[..., 3] > 0.5
+    assert np.all(np.isfinite(img)) and sphere.sum() > 50 and img[..., :3][sphere].min() > 0.0
+    bpy.context.scene.world = world
+    gn.inputs["Roughness"].default_value = 0.7
+    msgs = bake_world.bake_coverage(bpy.context.scene)
+    assert any("lobe levels are baked at rough 0.4" in m for m in msgs), msgs

@@ -167,6 +167,7 @@ class _Progress:
 
 #: World quality (EnumProperty identifiers) -> node_groups/imageworks_ibl.LOOKUPS.
 QUALITY = {
+    "LOBE": "lobe",
     "LIGHTS": "lights",
     "FITTED": "fitted",
     "DOMINANT": "dominant",
@@ -264,7 +265,7 @@ def prepare(scene, world=None, storage=None, render_size=None, samples=None, pro
         progress(source.describe())
         progress("plan: " + plan.summary())
     cfg = plan.config(scene_needs.DEFAULT)
-    if lookup == "lights":
+    if lookup in ("lights", "lobe"):
         cfg = dataclasses.replace(cfg, lights_max=LIGHTS_MAX)
     return BakeJob(world, world.name_full, storage, plan, cfg, radiance, source, t0, lookup=lookup)
 
@@ -518,16 +519,24 @@ class IMAGEWORKS_IBL_WorldSettings(bpy.types.PropertyGroup):
         "quality ladder; error and cost of each: docs/accuracy.md)",
         items=(
             (
+                "LOBE",
+                "Lobe Levels",
+                "The environment prefiltered with the exact lobe per view angle and orientation "
+                "at the materials' roughness (0.15 and up), the bright lights it cannot hold "
+                "shaded with the exact BRDF: most accurate; a minute or two of bake and up to "
+                "about 130 MB of images per roughness (Cycles: needs Open Shading Language)",
+            ),
+            (
                 "LIGHTS",
                 "Lights + Fitted",
                 "Up to 4 bright regions (suns, lamps, sky openings) as lights shaded with the "
-                "exact BRDF, the rest by three fitted lookups: most accurate (Cycles: needs "
+                "exact BRDF, the rest by six fitted lookups: the default (Cycles: needs "
                 "Open Shading Language)",
             ),
             (
                 "FITTED",
                 "Fitted Lookups",
-                "Three lookups per pixel fitted to the exact lobe (Cycles: needs Open Shading "
+                "Six lookups per pixel fitted to the exact lobe (Cycles: needs Open Shading "
                 "Language)",
             ),
             (

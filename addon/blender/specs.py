@@ -99,8 +99,12 @@ def imageworks_graph(layout, variant="improved"):
 def group_lookup(layout):
     """The quality rung a world's group is built with: layout["lookup"] (the world's Quality;
     older layouts: the default), except that rung 5 on a bake without lights has nothing to
-    shade and falls back to the default rung the layout supports (imageworks_ibl.resolve_lookup)."""
+    shade and falls back to the default rung the layout supports (imageworks_ibl.resolve_lookup),
+    and rung 6 on a bake without lobe levels (no Imageworks material when it was baked) falls
+    back the same way."""
     lookup = layout.get("lookup")
     if lookup == "lights" and not layout.get("lights"):
+        lookup = None
+    if lookup == "lobe" and not layout.get("lobe"):
         lookup = None
     return package().imageworks_ibl.resolve_lookup(lookup, layout)

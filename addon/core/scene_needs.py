@@ -121,6 +121,8 @@ class BakePlan:
     rough_range: tuple
     materials: tuple
     reasons: tuple
+    #: Rung 6's rows (EnvConfig.lobe_rough; lookup "lobe" only, lobe_rows).
+    lobe_rough: tuple = ()
 
     @property
     def needs_diffuse(self):
@@ -141,6 +143,7 @@ class BakePlan:
             multiple_rough=tuple(base.multiple_rough[i] for i in self.multiple_keep),
             diffuse_rough=tuple(base.diffuse_rough[i] for i in self.diffuse_rough_keep),
             diffuse_r=tuple(base.diffuse_r[i] for i in self.diffuse_r_keep),
+            lobe_rough=tuple(self.lobe_rough),
         )
 
     def to_json(self):
@@ -152,6 +155,7 @@ class BakePlan:
             "rough_range": list(self.rough_range),
             "materials": list(self.materials),
             "reasons": list(self.reasons),
+            **({"lobe_rough": list(self.lobe_rough)} if self.lobe_rough else {}),
         }
 
     @classmethod
@@ -165,6 +169,7 @@ class BakePlan:
             rough_range=tuple(float(x) for x in data.get("rough_range", (0.0, 1.0))),
             materials=tuple(data.get("materials", ())),
             reasons=tuple(data.get("reasons", ())),
+            lobe_rough=tuple(float(r) for r in data.get("lobe_rough", ())),
         )
 
     def summary(self, base=DEFAULT):
@@ -178,9 +183,12 @@ class BakePlan:
             )
         else:
             diff = "no diffuse"
+        lobe = ""
+        if self.lobe_rough:
+            lobe = ", lobe levels at rough " + ", ".join(f"{r:g}" for r in self.lobe_rough)
         return (
             f"specular rough [{spec}], multiple {len(cfg.multiple_rough)} levels "
-            f"(rough {_span(cfg.multiple_rough)}), {diff}"
+            f"(rough {_span(cfg.multiple_rough)}), {diff}{lobe}"
         )
 
 
@@ -239,6 +247,38 @@ def free_pixels_above(free_rough):
     return lookup_mix.free_pixels_above(rows, free_rough)
 
 
+#: Rung 6's rows when a material's roughness is unknown (a texture, a driver), and the grid a
+#: scene with more than LOBE_MAX_ROWS distinct roughness values is baked at (each row read by
+#: the pixels between its neighbours, linearly); a row costs 2 M x J tiles (lobe_levels: 128
+#: rows below rough 0.35, 64 above) and a minute or two of bake.
+LOBE_GRID = (0.15, 0.2, 0.3, 0.5, 0.75, 1.0)
+LOBE_MAX_ROWS = 4
+
+
+def lobe_rows(mats):
+    """Rung 6's rows for the materials: their roughness values (rounded to 1e-3, clamped to
+    env_bake.LOBE_MIN_ROUGH) when at most LOBE_MAX_ROWS and all known, else the LOBE_GRID
+    nodes bracketing the roughness range; (rows, reasons)."""
+    floor = env_bake.LOBE_MIN_ROUGH
+    values = [m.roughness for m in mats]
+    reasons = []
+    low = sorted({m.name for m in mats if m.roughness is not None and m.roughness < floor})
+    if low:
+        reasons.append(
+            f"rung 6 reads rough < {floor:g} ({', '.join(low[:3])}) at its row {floor:g}: the "
+            "Lights quality serves sharper materials"
+        )
+    known = sorted({round(max(v, floor), 3) for v in values if v is not None})
+    if None not in values and len(known) <= LOBE_MAX_ROWS:
+        rows = tuple(known)
+    else:
+        lo, hi = _range(values)
+        grid = LOBE_GRID
+        rows = tuple(grid[i] for i in bracket(grid, max(lo, floor), max(hi, floor)))
+    reasons.append("rung 6: lobe levels at rough " + ", ".join(f"{r:g}" for r in rows))
+    return rows, reasons
+
+
 def lookup_widths(lookup=DEFAULT_LOOKUP):
     """(s_min, s_max): the widths, relative to the material's roughness, at which a rung reads
     the specular levels: 1 for the one-lookup rungs, the fitted tables' range for "fitted"
@@ -292,6 +332,10 @@ def plan_bake(materials, base=DEFAULT, lookup=DEFAULT_LOOKUP):
             f"diffuse needed by {who}: rough {dlo:.3g}..{dhi:.3g}, "
             f"reflectivity {rlo:.3g}..{rhi:.3g}"
         )
+    lobe = ()
+    if lookup == "lobe":
+        lobe, why = lobe_rows(mats)
+        reasons.extend(why)
     return BakePlan(
         specular_keep=spec,
         multiple_keep=mult,
@@ -300,6 +344,7 @@ def plan_bake(materials, base=DEFAULT, lookup=DEFAULT_LOOKUP):
         rough_range=(lo, hi),
         materials=names,
         reasons=tuple(reasons),
+        lobe_rough=lobe,
     )
 
 
@@ -353,6 +398,16 @@ def uncovered(baked, materials, base=DEFAULT, lights=False, lookup=DEFAULT_LOOKU
             f"<= {baked.rough_range[1]:.3g} and has no light-free levels for rough > "
             f"{above:g} (rung 5): rebake the world"
         )
+    if lookup == "lobe":
+        have = set(getattr(baked, "lobe_rough", ()))
+        want, _ = lobe_rows(mats)
+        if not set(want) <= have:
+            baked_at = ", ".join(f"{r:g}" for r in sorted(have)) or "none"
+            needed = ", ".join(f"{r:g}" for r in want)
+            out.append(
+                f"rung 6's lobe levels are baked at rough {baked_at}, the materials need "
+                f"{needed}: rebake the world"
+            )
     diff = [m for m in mats if diffuse_channels(m)]
     if diff and not baked.needs_diffuse:
         out.append(

@@ -393,7 +393,7 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
         for gate, excess in zip(gates, ext.excess, strict=True):
             if gate < 1.0:
                 src += np.float32(1.0 - gate) * excess
-        height = lobe_height(rough)
+        height = min(lobe_height(rough), int(np.asarray(image).shape[0]))  # small worlds
         if progress:
             progress(f"lobe levels at rough {rough:g}: {height} x {2 * height}")
         plain, grazing = lobe_levels.bake_sets(
