@@ -1,27 +1,33 @@
-"""Lobe levels (addon/core/env/lobe_levels.py) in place of rung 5's residual lookups, measured.
+"""Lobe levels (rung 6, addon/core/env/lobe_levels.py) against rung 5, measured in numpy.
 
-    nice .venv/bin/python tools/lobe_levels.py --hdris forest,courtyard --rough 0.2 \
-        --residual 64:16:8,128:16:8 --whole 128:16:8
+    nice .venv/bin/python tools/lobe_levels.py --hdris forest --rough 0.2 --source 128 \
+        --residual 64:16:8,128:8:8,128:16:4,128:16:8,128:32:8
+    nice .venv/bin/python tools/lobe_levels.py --hdris forest,courtyard --rough 0.5 \
+        --whole 64:16:8 --modes schedule,full --group
 
---residual H:J:M,...  the residual's single scatter (F = 1) on the 32 px probe read from lobe
-    levels of height H, J orientations and M mu nodes (core.env.lobe_levels.bake of the
-    residual of the HDRI's default light extraction, summed at probe_reference.residual_height),
-    against the residual's exact single scatter (tools/row_capacity.residual_case), beside the
-    shipped residual table (rung 5's fitted lookups) and the lobe average at each pixel's own
-    lobe (lobe_levels.direct: the figures' floor, 0 but for E's table).
+--residual H:J:M,...  the residual of the HDRI's default light extraction, its single scatter
+    (F = 1) on the 32 px probe read from lobe levels of height H, J orientations and M theta_o
+    nodes (lobe_levels.bake, summed at --source rows, default probe_reference.residual_height)
+    against its exact single scatter (tools/row_capacity.residual_case), beside rung 5's
+    fitted lookups of it (the shipped residual table) and the lobe average at each pixel's own
+    lobe (lobe_levels.direct: 0 but for E's table, the check of the tool).
 --whole H:J:M  the whole material (docs/accuracy.md's four materials) against
-    probe_reference.render_exact: the node group at its default rung (rung 5) evaluated in
-    numpy (tools/term_errors.term_images), and the same with its single scatter replaced by
-    lobe levels of the residual times E_F plus every light shaded by its model, ungated (no
-    light in any level), and with the Fresnel split as rungs 4-5 split it (r E A_1 + (E_F -
-    r E) A_G, A_G read from lobe levels of the grazing lobe, lookup_mix.grazing_excess): what a
-    rung reading lobe levels would give, before texture precision.
-Prints bake time and the levels' size as RGB half floats.
+    probe_reference.render_exact: rung 5 (the node group evaluated in numpy,
+    tools/term_errors.term_images), and rung 6 in numpy: rung 5's multiple and diffuse terms,
+    r E A_1 + (E_F - r E) A_G of lobe levels of height H, J, M (exact E and E_F) plus the lights
+    shaded by their model, for each --modes choice of which lights go into the levels
+    (schedule: those rung 5's schedule keeps in its levels at that roughness, as the bake does;
+    full: all; ungated: none). --group adds rung 6 as shipped: the bake with
+    EnvConfig(lobe_rough=(rough,)) (env/bake.bake_lobe_rows: schedule, sums at the row's
+    height, env/bake.lobe_height) and the node group built with lookup "lobe", evaluated in
+    numpy (its tables included): what Eevee renders (tests/test_probe_blender.py: within 1.1e-3).
+Prints bake times and the levels' size as RGB half floats.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -53,26 +59,15 @@ def parse_configs(text):
 SOURCE = {"height": 0}
 
 
-def baked(case, rough, config, cache, grazing=False, full=False):
-    """Lobe levels of case.residual (full: of the whole environment, lights included; cached
-    per config), with F = 1 or (grazing) the grazing lobe's Fresnel lookup_mix.grazing_excess:
-    (levels, bake seconds)."""
-    key = config + (grazing, full)
+def baked(case, rough, config, cache):
+    """Lobe levels (F = 1) of case.residual, cached per config: (levels, bake seconds)."""
+    key = config
     if key not in cache:
         height, orients, count = config
         alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
         source = max(SOURCE["height"] or pr.residual_height(alpha), height)
         t0 = time.time()
-        source_env = case.env if full else case.residual
-        levels = ll.bake(
-            source_env,
-            rough,
-            height,
-            orients,
-            ll.mu_nodes(count),
-            source,
-            lookup_mix.grazing_excess if grazing else None,
-        )
+        levels = ll.bake(case.residual, rough, height, orients, ll.mu_nodes(count), source)
         cache[key] = (levels, time.time() - t0)
     return cache[key]
 
@@ -128,10 +123,18 @@ def mode_gates(mode, bake, rough):
     return np.zeros(count) if mode == "full" else np.ones(count)
 
 
-def whole_section(name, rough, case, config, modes, mats, source_height):
-    """Lines of --whole: rung 5 and the lobe rung in each mode, per material."""
+def whole_section(name, rough, case, config, modes, mats, source_height, group=False):
+    """Lines of --whole: rung 5 and the lobe rung in each mode (and as shipped: group), per
+    material."""
     config_env = env_bake.EnvConfig(lights_max=env_bake.DEFAULT_LIGHTS)
     bake = env_bake.bake_terms(case.env, config_env)
+    shipped = shipped_s = None
+    if group:
+        t0 = time.time()
+        shipped = env_bake.bake_terms(
+            case.env, dataclasses.replace(config_env, lobe_rough=(rough,))
+        )
+        shipped_s = time.time() - t0
     excess = env_bake.extract_lights(case.env, config_env).excess
     normals, rows, cols, mu = case.normals, case.rows, case.cols, case.mu
     view = np.broadcast_to(pr.VIEW, normals.shape)
@@ -178,9 +181,14 @@ def whole_section(name, rough, case, config, modes, mats, source_height):
             single = split_model.fresnel_split(a_1, a_g, rr, parts["E"][:, None], parts["E_F"])
             image = total - got["single"] + pr._image(single + shaded, rows, cols, case.size)
             cells.append(f"lobe [{mode}] {fig(image, ref)}")
+        if shipped is not None:
+            six = sum(term_errors.term_images(shipped, case.size, rough, mat, "lobe").values())
+            cells.append(f"rung 6 {fig(six, ref)}")
         print(f"{name} {mat} rough {rough:g}: " + "; ".join(cells), flush=True)
     size = height * 2 * height * orients * count * 3 * 2 * 2 / 1e6
     bakes = ", ".join(f"{m} {seconds[m]:.0f} s" for m in modes)
+    if shipped is not None:
+        bakes += f"; rung 6's whole bake (env/bake.bake_terms) {shipped_s:.0f} s"
     print(
         f"{name} rough {rough:g}: lobe levels H {height}, J {orients}, M {count}, plain and "
         f"grazing {size:.1f} MB as RGB half; bake (both sets) {bakes}",
@@ -201,10 +209,11 @@ def main():
     ap.add_argument("--whole", default="", help="H:J:M (docstring)")
     ap.add_argument("--modes", default="schedule,full", help=f"--whole: of {sorted(MODES)}")
     ap.add_argument("--materials", default="gold,copper,plastic,semiconductor")
+    ap.add_argument("--group", action="store_true", help="--whole: rung 6 as shipped too")
     ap.add_argument("--source", type=int, default=0, help="the sums' height (0: the reference's)")
     args = ap.parse_args()
     SOURCE["height"] = args.source
-    modes = args.modes.split(",")
+    modes = [m for m in args.modes.split(",") if m]
     if any(m not in MODES for m in modes):
         ap.error(f"--modes: of {sorted(MODES)}")
     mats = {k: v for k, v in materials().items() if k in args.materials.split(",")}
@@ -217,7 +226,7 @@ def main():
                 residual_section(name, rough, case, parse_configs(args.residual), {})
             if args.whole:
                 config = parse_configs(args.whole)[0]
-                whole_section(name, rough, case, config, modes, mats, source)
+                whole_section(name, rough, case, config, modes, mats, source, args.group)
 
 
 if __name__ == "__main__":

@@ -53,8 +53,9 @@ MATERIALS = {
 }
 
 
-def term_images(bake, size, rough, material):
-    """{term: (size, size, 3) image} of the node group evaluated in numpy, one term at a time."""
+def term_images(bake, size, rough, material, lookup=None):
+    """{term: (size, size, 3) image} of the node group evaluated in numpy, one term at a time
+    (lookup: a rung of imageworks_ibl.LOOKUPS; None: the default)."""
     images, layout = node_images.node_images(bake)
     normals, rows, cols, _ = pr.probe_pixels(size)
     view = np.broadcast_to(pr.VIEW, normals.shape)
@@ -68,7 +69,7 @@ def term_images(bake, size, rough, material):
     geometry = {"Normal": normals, "Incoming": view, "Position": normals}
     out = {}
     for term in imageworks_ibl.TERMS:
-        graph = imageworks_ibl.build(layout, terms=(term,))
+        graph = imageworks_ibl.build(layout, terms=(term,), lookup=lookup)
         color = _eval.evaluate(graph, inputs, geometry, images)["Color"][:, :3]
         out[term] = pr._image(color, rows, cols, size)
     return out
