@@ -142,8 +142,9 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
     reads, seconds = {}, {}
     for mode in modes:
         gates = mode_gates(mode, bake, rough)
+        # the lights array has rows for lights_max at least: unlit rows have no excess
         source_env = case.residual + sum(
-            (1.0 - gate) * x for gate, x in zip(gates, excess, strict=True)
+            (1.0 - gate) * x for gate, x in zip(gates[: len(excess)], excess, strict=True)
         )
         t0 = time.time()
         plain, grazing = ll.bake_sets(
