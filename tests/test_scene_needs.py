@@ -270,9 +270,10 @@ def test_a_bake_without_the_wide_levels_a_rough_materials_lookups_read_asks_for_
 
 def test_rung_6_bakes_lobe_levels_at_the_materials_roughness():
     """Quality "lobe" (rung 6): rows at the materials' roughness values (rough < 0.15 read at
-    the row 0.15, with a reason), the grid over the range when a roughness is unknown or there
-    are more than LOBE_MAX_ROWS values; other rungs bake none; the plan stores them and a
-    material moved off the rows asks for a rebake."""
+    the row 0.15, with a reason); none when a roughness is unknown or there are more than
+    LOBE_MAX_ROWS values (between rows the blend is far off the lobe: the group falls back to
+    rung 5); other rungs bake none; the plan stores the rows and a material moved off them
+    asks for a rebake."""
     a = M("a", roughness=0.3)
     b = M("b", roughness=0.55)
     plan = sn.plan_bake([a, b], lookup="lobe")
@@ -283,10 +284,12 @@ def test_rung_6_bakes_lobe_levels_at_the_materials_roughness():
     sharp = sn.plan_bake([M("mirror", roughness=0.05), b], lookup="lobe")
     assert sharp.lobe_rough == (0.15, 0.55)
     assert any("mirror" in r and "Lights quality" in r for r in sharp.reasons)
-    unknown = sn.plan_bake([M("t", roughness=None)], lookup="lobe")
-    assert unknown.lobe_rough == sn.LOBE_GRID
-    many = [M(str(i), roughness=0.2 + 0.1 * i) for i in range(6)]
-    assert sn.plan_bake(many, lookup="lobe").lobe_rough == (0.2, 0.3, 0.5, 0.75)
+    unknown = sn.plan_bake([M("t", roughness=None), a], lookup="lobe")
+    assert unknown.lobe_rough == () and any(
+        "unknown" in r and "rung 5" in r for r in unknown.reasons
+    )
+    many = [M(str(i), roughness=0.2 + 0.1 * i) for i in range(sn.LOBE_MAX_ROWS + 1)]
+    assert sn.plan_bake(many, lookup="lobe").lobe_rough == ()
     assert sn.BakePlan.from_json(plan.to_json()) == plan
     assert sn.uncovered(plan, [a, b], lookup="lobe") == []
     moved = sn.uncovered(plan, [a, M("b", roughness=0.6)], lookup="lobe")

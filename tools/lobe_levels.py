@@ -21,6 +21,7 @@
     EnvConfig(lobe_rough=(rough,)) (env/bake.bake_lobe_rows: schedule, sums at the row's
     height, env/bake.lobe_height) and the node group built with lookup "lobe", evaluated in
     numpy (its tables included): what Eevee renders (tests/test_probe_blender.py: within 1.1e-3).
+    --group-rows: the bake's rows instead (a roughness between rows reads their linear blend).
 Prints bake times and the levels' size as RGB half floats.
 """
 
@@ -57,6 +58,8 @@ def parse_configs(text):
 
 #: --source: the height the lobe levels' sums run at (0: probe_reference.residual_height).
 SOURCE = {"height": 0}
+#: --group-rows: the rows rung 6's bake gets (default: the case's roughness alone).
+GROUP_ROWS = {"rows": ()}
 
 
 def baked(case, rough, config, cache):
@@ -131,9 +134,8 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
     shipped = shipped_s = None
     if group:
         t0 = time.time()
-        shipped = env_bake.bake_terms(
-            case.env, dataclasses.replace(config_env, lobe_rough=(rough,))
-        )
+        rows = GROUP_ROWS["rows"] or (rough,)
+        shipped = env_bake.bake_terms(case.env, dataclasses.replace(config_env, lobe_rough=rows))
         shipped_s = time.time() - t0
     excess = env_bake.extract_lights(case.env, config_env).excess
     normals, rows, cols, mu = case.normals, case.rows, case.cols, case.mu
@@ -211,9 +213,11 @@ def main():
     ap.add_argument("--modes", default="schedule,full", help=f"--whole: of {sorted(MODES)}")
     ap.add_argument("--materials", default="gold,copper,plastic,semiconductor")
     ap.add_argument("--group", action="store_true", help="--whole: rung 6 as shipped too")
+    ap.add_argument("--group-rows", default="", help="--group: bake these rows, e.g. 0.3,0.5")
     ap.add_argument("--source", type=int, default=0, help="the sums' height (0: the reference's)")
     args = ap.parse_args()
     SOURCE["height"] = args.source
+    GROUP_ROWS["rows"] = tuple(float(x) for x in args.group_rows.split(",") if x)
     modes = [m for m in args.modes.split(",") if m]
     if any(m not in MODES for m in modes):
         ap.error(f"--modes: of {sorted(MODES)}")

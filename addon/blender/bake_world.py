@@ -522,9 +522,10 @@ class IMAGEWORKS_IBL_WorldSettings(bpy.types.PropertyGroup):
                 "LOBE",
                 "Lobe Levels",
                 "The environment prefiltered with the exact lobe per view angle and orientation "
-                "at the materials' roughness (0.15 and up), the bright lights it cannot hold "
-                "shaded with the exact BRDF: most accurate; a minute or two of bake and up to "
-                "about 130 MB of images per roughness (Cycles: needs Open Shading Language)",
+                "at each roughness the materials use (0.15 and up, at most 4 values; a roughness "
+                "texture falls back to Lights + Fitted), the lights it does not hold shaded with "
+                "the exact BRDF: most accurate; a minute or two of bake and up to about 130 MB "
+                "of images per roughness (Cycles: needs Open Shading Language)",
             ),
             (
                 "LIGHTS",

@@ -247,18 +247,19 @@ def free_pixels_above(free_rough):
     return lookup_mix.free_pixels_above(rows, free_rough)
 
 
-#: Rung 6's rows when a material's roughness is unknown (a texture, a driver), and the grid a
-#: scene with more than LOBE_MAX_ROWS distinct roughness values is baked at (each row read by
-#: the pixels between its neighbours, linearly); a row costs 2 M x J tiles (lobe_levels: 128
-#: rows below rough 0.35, 64 above) and a minute or two of bake.
-LOBE_GRID = (0.15, 0.2, 0.3, 0.5, 0.75, 1.0)
+#: Rung 6 bakes one row per roughness value the materials use, at most this many. Between
+#: rows the lobe levels blend linearly in roughness, which is far from the lobe at the pixel's
+#: roughness: rough 0.4 read from rows 0.3 and 0.5 measured 3.15 / 3.63% relL2 / MRE on forest
+#: gold and 4.75 / 6.69% on courtyard, against 0.22 / 0.35% and 1.79 / 0.85% from a row at 0.4
+#: (docs/beyond_split_sum.md "Lobe levels (rung 6)"). So a scene whose roughness is unknown (a
+#: texture, a driver) or takes more values gets no rows, and its group uses rung 5.
 LOBE_MAX_ROWS = 4
 
 
 def lobe_rows(mats):
     """Rung 6's rows for the materials: their roughness values (rounded to 1e-3, clamped to
-    env_bake.LOBE_MIN_ROUGH) when at most LOBE_MAX_ROWS and all known, else the LOBE_GRID
-    nodes bracketing the roughness range; (rows, reasons)."""
+    env_bake.LOBE_MIN_ROUGH) when all are known and at most LOBE_MAX_ROWS, else none (the
+    group falls back to rung 5: specs.group_lookup); (rows, reasons)."""
     floor = env_bake.LOBE_MIN_ROUGH
     values = [m.roughness for m in mats]
     reasons = []
@@ -269,14 +270,15 @@ def lobe_rows(mats):
             "Lights quality serves sharper materials"
         )
     known = sorted({round(max(v, floor), 3) for v in values if v is not None})
-    if None not in values and len(known) <= LOBE_MAX_ROWS:
-        rows = tuple(known)
-    else:
-        lo, hi = _range(values)
-        grid = LOBE_GRID
-        rows = tuple(grid[i] for i in bracket(grid, max(lo, floor), max(hi, floor)))
-    reasons.append("rung 6: lobe levels at rough " + ", ".join(f"{r:g}" for r in rows))
-    return rows, reasons
+    if None in values or len(known) > LOBE_MAX_ROWS:
+        why = "a roughness is unknown" if None in values else f"{len(known)} roughness values"
+        reasons.append(
+            f"rung 6 needs one lobe row per roughness ({why}; at most {LOBE_MAX_ROWS}): no "
+            "lobe levels, the group uses Lights + Fitted (rung 5)"
+        )
+        return (), reasons
+    reasons.append("rung 6: lobe levels at rough " + ", ".join(f"{r:g}" for r in known))
+    return tuple(known), reasons
 
 
 def lookup_widths(lookup=DEFAULT_LOOKUP):
