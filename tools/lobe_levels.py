@@ -110,19 +110,13 @@ MODES = {
 }
 
 
-def schedule_gates(bake, rough):
-    """Per light, clamp(c - m_j + 1, 0, 1): c the level coordinate of rough in the bake's
-    levels, m_j its first level without light j (lookup_mix.light_gates of one lookup of
-    width rough); 1 = shaded by the light's model, 0 = in the levels."""
-    arr = light_shading.as_array(bake.lights)
-    c = np.interp(rough, bake.specular_rough, np.arange(len(bake.specular_rough)))
-    return np.clip(c - arr[:, light_shading.FROM_LEVEL] + 1.0, 0.0, 1.0)
-
-
 def mode_gates(mode, bake, rough):
+    """Per row of the bake's lights array, 1 = shaded by the light's model, 0 = in the levels:
+    the bake's own rule (env/bake.lobe_gates) for "schedule"."""
     count = len(bake.lights)
     if mode == "schedule":
-        return schedule_gates(bake, rough)
+        from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
+        return env_bake.lobe_gates(rough, bake.specular_rough, from_level)
     return np.zeros(count) if mode == "full" else np.ones(count)
 
 
@@ -144,10 +138,7 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
     reads, seconds = {}, {}
     for mode in modes:
         gates = mode_gates(mode, bake, rough)
-        # the lights array has rows for lights_max at least: unlit rows have no excess
-        source_env = case.residual + sum(
-            (1.0 - gate) * x for gate, x in zip(gates[: len(excess)], excess, strict=True)
-        )
+        source_env = env_bake.lobe_source(case.residual, excess, gates)
         t0 = time.time()
         plain, grazing = ll.bake_sets(
             source_env,

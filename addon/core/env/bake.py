@@ -367,16 +367,36 @@ LOBE_MIN_ROUGH = 0.15
 
 def lobe_height(rough):
     """Height of rung 6's lobe levels at `rough`: 128 below rough 0.35 (alpha < 0.12), else 64
-    (measured with tools/lobe_levels.py: rough 0.2's residual 2.07 / 1.88% relL2 / MRE at 64,
-    0.68 / 0.71% at 128; rough 0.5's 0.41 / 0.53% at 32, 0.28 / 0.40% at 64, on forest)."""
+    (tools/lobe_levels.py --residual on forest: rough 0.2's residual 2.04 / 1.84% relL2 / MRE
+    at 64, 0.65 / 0.67% at 128; rough 0.5's 0.38 / 0.51% at 32, 0.27 / 0.38% at 64)."""
     return 128 if rough < 0.35 else 64
+
+
+def lobe_gates(rough, level_rough, from_level):
+    """Per light, the gate rung 6's row at `rough` shades it with: clamp(c - m_j + 1, 0, 1), c
+    the level coordinate of rough among the levels' roughness, m_j the light's first level
+    without it (light_from_levels); 0: the light stays in the row's levels, 1: shaded."""
+    c = float(np.interp(rough, level_rough, np.arange(len(level_rough))))
+    return np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
+
+
+def lobe_source(residual, excess, gates):
+    """What a row's lobe levels are baked from: the extraction's residual plus (1 - gate) of
+    each light's excess (excess and gates in the same order; lights without excess, the
+    lights array's unlit rows, are ignored)."""
+    src = np.array(residual, np.float32)
+    for gate, light in zip(gates[: len(excess)], excess, strict=True):
+        if gate < 1.0:
+            src += np.float32(1.0 - gate) * light
+    return src
 
 
 def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
     """Rung 6's LobeRow per config.lobe_rough (lobe_levels.bake_sets): the residual of the
-    extraction plus the lights kept in the levels at that roughness; summed at the rows'
-    height (source_height = height: 2.6 x faster than the reference's 256 at rough 0.2, for
-    0.68 / 0.71% against 0.52 / 0.51% on forest's residual)."""
+    extraction plus the lights kept in the levels at that roughness (lobe_gates, lobe_source);
+    summed at the rows' height (source_height = height: on forest's residual at rough 0.2 0.65
+    / 0.67% against 0.49 / 0.47% with sums at 256 rows, for a quarter of the bake;
+    tools/lobe_levels.py --residual)."""
     from .. import lookup_mix
     from . import lobe_levels
 
@@ -387,12 +407,8 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
                 f"lobe levels (rung 6) need a roughness in [{LOBE_MIN_ROUGH}, 1], got {rough}: "
                 "below it use rung 5 (lookup 'lights')"
             )
-        c = float(np.interp(rough, level_rough, np.arange(len(level_rough))))
-        gates = np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
-        src = np.array(ext.residual, np.float32)
-        for gate, excess in zip(gates, ext.excess, strict=True):
-            if gate < 1.0:
-                src += np.float32(1.0 - gate) * excess
+        gates = lobe_gates(rough, level_rough, from_level)
+        src = lobe_source(ext.residual, ext.excess, gates)
         height = min(lobe_height(rough), int(np.asarray(image).shape[0]))  # small worlds
         if progress:
             progress(f"lobe levels at rough {rough:g}: {height} x {2 * height}")

@@ -77,8 +77,13 @@ def f_cos(n, v, mu, dirs, alpha, fresnel=None):
     nh = (m[:, None] + mi) / np.sqrt(np.maximum(2.0 + 2.0 * vl, 1e-300))
     f = ggx.ndf(nh, alpha) * ggx.smith_g2(m[:, None], np.maximum(mi, ggx.MU_MIN), alpha)
     if fresnel is not None:
-        f = f * fresnel(np.sqrt(np.clip(0.5 + 0.5 * vl, 0.0, 1.0)))
+        f = f * fresnel(half_cos(vl))
     return np.where(mi > 0.0, f / (4.0 * m[:, None]), 0.0)
+
+
+def half_cos(vl):
+    """c = v.h = sqrt((1 + v.l) / 2) of the half vector h of v and l, from v.l."""
+    return np.sqrt(np.clip(0.5 + 0.5 * vl, 0.0, 1.0))
 
 
 @dataclasses.dataclass
@@ -168,7 +173,7 @@ def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fr
             k = base
             if fresnel is not None:
                 if c is None:
-                    c = np.sqrt(np.clip(0.5 + 0.5 * (v @ flat_dirs.T), 0.0, 1.0))
+                    c = half_cos(v @ flat_dirs.T)
                 k = base * fresnel(c)
             k = k.reshape(-1, hs, ws)
             albedo = k.sum(axis=(1, 2))
