@@ -17,7 +17,9 @@
     r E A_1 + (E_F - r E) A_G of lobe levels of height H, J, M (exact E and E_F) plus the lights
     shaded by their model, for each --modes choice of which lights go into the levels
     (schedule: those rung 5's schedule keeps in its levels at that roughness, as the bake does;
-    full: all; ungated: none). --group adds rung 6 as shipped: the bake with
+    full: all; ungated: none; spread:k: the schedule, and in the levels every light whose
+    angular spread is at least k texels of height H, pi k / H). Prints each light's spread,
+    solid angle, power, aspect and gate per mode. --group adds rung 6 as shipped: the bake with
     EnvConfig(lobe_rough=(rough,)) (env/bake.bake_lobe_rows: schedule, sums at the row's
     height, env/bake.lobe_height) and the node group built with lookup "lobe", evaluated in
     numpy (its tables included): what Eevee renders (tests/test_probe_blender.py: within 1.1e-3).
@@ -107,13 +109,20 @@ MODES = {
     "schedule": "rung 5's schedule: the lights it keeps in the levels at this roughness",
     "full": "every light (the whole HDRI in the levels, none shaded)",
     "ungated": "none (the residual in the levels, every light shaded)",
+    "spread:k": "the schedule, plus every light whose spread is at least k texels (pi k / H)",
 }
 
 
-def mode_gates(mode, bake, rough):
+def mode_gates(mode, bake, rough, height=128):
     """Per row of the bake's lights array, 1 = shaded by the light's model, 0 = in the levels:
-    the bake's own rule (env/bake.lobe_gates) for "schedule"."""
+    the bake's own rule (env/bake.lobe_gates) for "schedule"; "spread:k": the schedule, and in
+    the levels every light whose spread is at least k texels of the levels (pi / height)."""
     count = len(bake.lights)
+    if mode.startswith("spread:"):
+        k = float(mode.split(":")[1])
+        gates = mode_gates("schedule", bake, rough)
+        spread = light_shading.as_array(bake.lights)[:, 3]
+        return np.where(spread >= k * np.pi / height, 0.0, gates)
     if mode == "schedule":
         from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
         return env_bake.lobe_gates(rough, bake.specular_rough, from_level)
@@ -137,7 +146,7 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
     height, orients, count = config
     reads, seconds = {}, {}
     for mode in modes:
-        gates = mode_gates(mode, bake, rough)
+        gates = mode_gates(mode, bake, rough, height)
         source_env = env_bake.lobe_source(case.residual, excess, gates)
         t0 = time.time()
         plain, grazing = ll.bake_sets(
@@ -152,6 +161,14 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
         seconds[mode] = time.time() - t0
         reads[mode] = (gates, ll.sample(plain, normals, view), ll.sample(grazing, normals, view))
     lights = light_shading.as_array(bake.lights)
+    for j, row in enumerate(lights):
+        gates = ", ".join(f"{m} {reads[m][0][j]:.2f}" for m in modes)
+        print(
+            f"{name} light {j}: spread {np.degrees(row[3]):.2f} deg, solid angle {row[7]:.2e} "
+            f"sr, power {np.mean(row[4:7]):.3g}, aspect {row[light_shading.ASPECT]:.2f}; "
+            f"gates {gates}",
+            flush=True,
+        )
     for mat, (r, g, rho) in mats.items():
         ref, _ = pr.render_exact(case.env, case.size, rough, r, g, rho)
         term_errors.MATERIALS[mat] = (r, g, rho)
@@ -210,7 +227,7 @@ def main():
     SOURCE["height"] = args.source
     GROUP_ROWS["rows"] = tuple(float(x) for x in args.group_rows.split(",") if x)
     modes = [m for m in args.modes.split(",") if m]
-    if any(m not in MODES for m in modes):
+    if any(m not in MODES and not m.startswith("spread:") for m in modes):
         ap.error(f"--modes: of {sorted(MODES)}")
     mats = {k: v for k, v in materials().items() if k in args.materials.split(",")}
     for name in args.hdris.split(","):
