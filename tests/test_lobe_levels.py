@@ -4,7 +4,7 @@ per (mu_o, orientation), baked by FFT along rows, read as a node group would."""
 import numpy as np
 import pytest
 
-from addon.core import lookup_mix
+from addon.core import ggx, lookup_mix
 from addon.core.env import equirect
 from addon.core.env import lobe_levels as ll
 
@@ -18,6 +18,36 @@ def _frames(height):
     d = equirect.directions(height, 2 * height).reshape(-1, 3)
     east, up = ll.east_up(d)
     return d, east, up
+
+
+@pytest.mark.parametrize("rough", [0.15, 0.2, 0.5, 1.0])
+def test_the_float32_kernel_is_the_float64_brdf_times_the_cosine(rough):
+    # f_cos runs in float32 without the cancellation of 1 - (n.h)^2: it matches
+    # ggx.brdf_single (float64) to 2e-5 relative, at the peak too (half the directions lie
+    # within a few degrees of the mirror direction, where the textbook form loses 1e-3)
+    rng = np.random.default_rng(5)
+    n = rng.normal(size=(6, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    side = np.cross(n, rng.normal(size=(6, 3)))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    mu = np.array([1.0, 0.9, 0.6, 0.35, 0.2, 0.15])
+    v = mu[:, None] * n + np.sqrt(1 - mu * mu)[:, None] * side
+    refl = 2.0 * mu[:, None] * n - v
+    far = rng.normal(size=(400, 3))
+    near = refl[rng.integers(0, 6, 400)] + 0.05 * rough**2 * rng.normal(size=(400, 3))
+    dirs = np.concatenate([far, near])
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    alpha = rough**2
+    for fresnel in (None, lookup_mix.grazing_excess):
+        got = ll.f_cos(n, v, mu, dirs, alpha, fresnel)
+        assert got.dtype == np.float32
+        for e in range(6):
+            t = ll._tangent(n[e : e + 1], v[e : e + 1], mu[e : e + 1])[0]
+            frame = np.stack([t, np.cross(n[e], t), n[e]])
+            wo = np.broadcast_to(frame @ v[e], dirs.shape)
+            wi = dirs @ frame.T
+            want = ggx.brdf_single(wo, wi, alpha, fresnel) * np.maximum(wi[:, 2], 0.0)
+            np.testing.assert_allclose(got[e], want, rtol=2e-5, atol=1e-7 * want.max())
 
 
 @pytest.mark.parametrize("fresnel", [None, lookup_mix.grazing_excess])

@@ -68,22 +68,62 @@ def frame_at(refl, u, mu):
     return n, 2.0 * m * n - refl
 
 
+def _tangent(n, v, m):
+    """Unit tangent t along v's part perpendicular to n (any tangent where v = n): (E, 3)."""
+    t = v - m[:, None] * n
+    norm = np.linalg.norm(t, axis=-1, keepdims=True)
+    axis = np.where(np.abs(n[:, 2:]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    other = np.cross(axis, n)
+    other /= np.linalg.norm(other, axis=-1, keepdims=True)
+    return np.where(norm > 1e-9, t / np.maximum(norm, 1e-300), other)
+
+
 def f_cos(n, v, mu, dirs, alpha, fresnel=None):
     """f(v, l) (n.l)+ (sr^-1) at directions dirs (S, 3) for frames n, v (E, 3) and mu_o (E,):
-    (E, S); F = 1, or fresnel(c) of c = v.h = sqrt((1 + v.l) / 2). n.h = (n.v + n.l) / |v + l|."""
-    m = np.clip(mu, 1e-4, 1.0)
-    mi = n @ dirs.T
-    vl = v @ dirs.T
-    nh = (m[:, None] + mi) / np.sqrt(np.maximum(2.0 + 2.0 * vl, 1e-300))
-    f = ggx.ndf(nh, alpha) * ggx.smith_g2(m[:, None], np.maximum(mi, ggx.MU_MIN), alpha)
-    if fresnel is not None:
-        f = f * fresnel(half_cos(vl))
-    return np.where(mi > 0.0, f / (4.0 * m[:, None]), 0.0)
+    (E, S) float32; F = 1, or fresnel(c) of c = v.h (f_cos_sets)."""
+    return f_cos_sets(n, v, mu, dirs, alpha, (fresnel,))[0]
 
 
-def half_cos(vl):
-    """c = v.h = sqrt((1 + v.l) / 2) of the half vector h of v and l, from v.l."""
-    return np.sqrt(np.clip(0.5 + 0.5 * vl, 0.0, 1.0))
+def f_cos_sets(n, v, mu, dirs, alpha, fresnels=(None,)):
+    """f_cos for each F(c) of `fresnels` (None: F = 1), the GGX part evaluated once: a list of
+    (E, S) float32.
+
+    Evaluated in float32 in each n's frame (t along v's tangential part, b, n), where
+    v = (sqrt(1 - mu_o^2), 0, mu_o) and h = v + l unnormalised: D = a2 |h|^4 / (pi (a2 h_z^2 +
+    h_x^2 + h_y^2)^2) and Lambda(l) from tan^2 = (l_x^2 + l_y^2) / l_z^2 add only
+    positive terms, so float32 keeps ~1e-6 relative (the textbook 1 - (n.h)^2 in float32 loses
+    1e-3 at the peak at rough 0.2), and c from |v - l|^2 keeps 1 - c where the grazing lobe's
+    Fresnel vanishes; test_lobe_levels checks it against ggx.brdf_single."""
+    m = np.clip(np.asarray(mu, np.float64), 1e-4, 1.0)
+    n = np.asarray(n, np.float64)
+    t = _tangent(n, np.asarray(v, np.float64), m)
+    frame = np.stack([t, np.cross(n, t), n], 1).astype(np.float32)  # (E, 3 axes, 3)
+    d32 = np.asarray(dirs, np.float32)
+    x, y, z = (frame[:, a] @ d32.T for a in range(3))
+    vx = np.sqrt(1.0 - m * m).astype(np.float32)[:, None]
+    mz = m.astype(np.float32)[:, None]
+    hx = x + vx
+    hz = z + mz
+    side2 = hx * hx + y * y
+    h2 = side2 + hz * hz
+    a2 = np.float32(max(float(alpha), ggx.ALPHA_EVAL_MIN) ** 2)
+    denom = np.maximum(a2 * hz * hz + side2, np.float32(1e-30))
+    d = a2 * h2 * h2 / (np.float32(np.pi) * denom * denom)
+    zc = np.maximum(z, np.float32(ggx.MU_MIN))
+    xl = a2 * (x * x + y * y) / (zc * zc)
+    lam_i = xl / (2.0 * (1.0 + np.sqrt(1.0 + xl)))
+    lam_o = ggx.smith_lambda(m, np.sqrt(a2)).astype(np.float32)[:, None]
+    f = np.where(z > 0.0, d / ((1.0 + lam_o + lam_i) * (4.0 * mz)), np.float32(0.0))
+    out, c = [], None
+    for fresnel in fresnels:
+        if fresnel is None:
+            out.append(f)
+            continue
+        if c is None:  # c^2 = 1 - |v - l|^2 / 4: 1 - c keeps its digits near c = 1
+            q = (x - vx) ** 2 + y * y + (z - mz) ** 2
+            c = np.sqrt(np.clip(1.0 - 0.25 * q.astype(np.float64), 0.0, 1.0))
+        out.append(f * np.asarray(fresnel(c), np.float32))
+    return out
 
 
 @dataclasses.dataclass
@@ -159,30 +199,33 @@ def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fr
     lat = equirect.row_latitudes(height)
     az0 = equirect.column_azimuths(width)[0]
     outs = [np.empty((len(mu), orients, height, width, 3), np.float32) for _ in fresnels]
-    psi = 2.0 * np.pi * np.arange(orients) / orients
+    # psi -> -psi is the mirror in the meridian plane of the row's first texel, which maps the
+    # source columns m -> (step - 1 - m) mod ws onto each other: orientation J - j's kernel is
+    # j's with its columns so flipped, in Fourier conj(K) e^(-2 pi i f (step - 1) / ws).
+    evaluated = orients // 2 + 1
+    mirrored = np.arange(1, orients - evaluated + 1)  # j whose J - j is not evaluated
+    turn = np.exp(2j * np.pi * np.arange(ws // 2 + 1) * (step - 1) / ws)
+    psi = 2.0 * np.pi * np.arange(evaluated) / orients
+    weights = np.repeat(omega, ws).astype(np.float32)[None, :]
     for i in range(height):
         t = np.array([np.cos(lat[i]) * np.cos(az0), np.cos(lat[i]) * np.sin(az0), np.sin(lat[i])])
         east, up = east_up(t)
-        u = np.cos(psi)[:, None] * up + np.sin(psi)[:, None] * east  # (J, 3)
+        u = np.cos(psi)[:, None] * up + np.sin(psi)[:, None] * east  # (J', 3)
         uu = np.repeat(u, len(mu), axis=0)
-        mm = np.tile(mu, orients)
+        mm = np.tile(mu, evaluated)
         n, v = frame_at(np.broadcast_to(t, uu.shape), uu, mm)
-        base = f_cos(n, v, mm, flat_dirs, alpha) * np.repeat(omega, ws)[None, :]
-        c = None
-        for out, fresnel in zip(outs, fresnels, strict=True):
-            k = base
-            if fresnel is not None:
-                if c is None:
-                    c = half_cos(v @ flat_dirs.T)
-                k = base * fresnel(c)
-            k = k.reshape(-1, hs, ws)
-            albedo = k.sum(axis=(1, 2))
-            k_hat = np.conj(np.fft.rfft(k, axis=2))  # (JM, hs, F)
+        kernels = f_cos_sets(n, v, mm, flat_dirs, alpha, fresnels)
+        for out, k in zip(outs, kernels, strict=True):
+            k = (k * weights).reshape(-1, hs, ws)
+            albedo = k.sum(axis=(1, 2), dtype=np.float64).reshape(evaluated, len(mu))
+            k_hat = np.conj(np.fft.rfft(k, axis=2)).reshape(evaluated, len(mu), hs, -1)
+            k_hat = np.concatenate([k_hat, np.conj(k_hat[mirrored[::-1]]) * turn], axis=0)
+            albedo = np.concatenate([albedo, albedo[mirrored[::-1]]], axis=0)
             # row value at azimuth shift c: sum_rows sum_m k[m] L[m + c] (cross-correlation)
-            prod = np.einsum("arf,rfc->afc", k_hat, spectrum, optimize=True)
-            row = np.fft.irfft(prod, n=ws, axis=1)[:, ::step]  # (JM, width, 3)
-            row /= np.maximum(albedo, 1e-300)[:, None, None]
-            out[:, :, i] = row.reshape(orients, len(mu), width, 3).transpose(1, 0, 2, 3)
+            prod = np.einsum("jmrf,rfc->jmfc", k_hat, spectrum, optimize=True)
+            row = np.fft.irfft(prod, n=ws, axis=2)[:, :, ::step]  # (J, M, width, 3)
+            row /= np.maximum(albedo, 1e-300)[:, :, None, None]
+            out[:, :, i] = row.transpose(1, 0, 2, 3)
     return [LobeLevels(out, float(rough), mu, int(source_height)) for out in outs]
 
 
