@@ -66,6 +66,34 @@ def test_row_fft_bake_equals_the_direct_sum_at_every_texel(fresnel):
             np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-6 * want.mean())
 
 
+def test_near_rows_fft_bake_equals_the_direct_sum_at_every_texel():
+    # sums at 16 rows, and at 64 within 0.5 rad of each texel's latitude
+    env = _env(6)
+    near = (64, 0.5)
+    plain, grazing = ll.bake_sets(
+        env, 0.3, 8, 4, ll.mu_nodes(3), 16, (None, lookup_mix.grazing_excess), near
+    )
+    assert plain.near == near
+    d, east, up = _frames(8)
+    for levels, fresnel in ((plain, None), (grazing, lookup_mix.grazing_excess)):
+        for k, mu in enumerate(levels.mu):
+            for j in (0, 1, 3):
+                psi = 2.0 * np.pi * j / 4
+                u = np.cos(psi) * up + np.sin(psi) * east
+                want = ll.direct(env, 0.3, d, u, np.full(len(d), mu), 16, fresnel, near)
+                got = levels.values[k, j].reshape(-1, 3)
+                np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-6 * want.mean())
+
+
+def test_a_band_of_nothing_or_everything_is_one_height():
+    env = _env(7)
+    args = (0.3, 8, 4, ll.mu_nodes(3))
+    none = ll.bake(env, *args, source_height=16, near=(32, 0.0)).values
+    np.testing.assert_allclose(none, ll.bake(env, *args, source_height=16).values, rtol=1e-6)
+    every = ll.bake(env, *args, source_height=16, near=(32, 4.0)).values
+    np.testing.assert_allclose(every, ll.bake(env, *args, source_height=32).values, rtol=1e-5)
+
+
 def test_a_constant_environment_gives_the_constant_everywhere():
     env = np.full((32, 64, 3), 2.5, np.float32)
     levels = ll.bake(env, 0.3, height=8, orients=4, mu=ll.mu_nodes(3), source_height=16)
@@ -149,6 +177,10 @@ def test_bad_input_is_refused():
     env = _env()
     with pytest.raises(ValueError, match="mu nodes"):
         ll.mu_nodes(1)
+    with pytest.raises(ValueError, match="near height"):
+        ll.bake(env, 0.4, height=8, source_height=32, near=(48, 0.3))
+    with pytest.raises(ValueError, match="near band"):
+        ll.bake(env, 0.4, height=8, source_height=16, near=(32, -1.0))
     with pytest.raises(ValueError, match="source_height"):
         ll.bake(env, 0.4, height=8, source_height=48)
     with pytest.raises(ValueError, match="width"):
@@ -195,3 +227,33 @@ def test_a_bake_with_lobe_rows_stores_and_loads_them(tmp_path):
     np.testing.assert_array_equal(again.lobe[0].plain.values, row.plain.values)
     np.testing.assert_array_equal(again.lobe[0].grazing.values, row.grazing.values)
     np.testing.assert_array_equal(again.lobe[0].gates, row.gates)
+    assert row.plain.near is None  # rows of 64 sum at 64 (env/bake.lobe_near)
+
+
+def test_rows_of_128_sum_near_texels_finer_and_keep_it_through_write_and_load(tmp_path):
+    from addon.core.env import bake as env_bake
+
+    assert env_bake.lobe_near(64, 1024) is None
+    assert env_bake.lobe_near(128, 128) is None
+    assert env_bake.lobe_near(128, 256) == (256, pytest.approx(np.radians(10.0)))
+    assert env_bake.lobe_near(128, 1024)[0] == env_bake.LOBE_NEAR_HEIGHT == 512
+    d = equirect.directions(256, 512)
+    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env[80:82, 160:163] = 900.0  # a small bright light
+    cfg = env_bake.EnvConfig(
+        lobe_rough=(0.2,),
+        specular_levels=5,
+        specular_heights=(64, 32, 16, 8),
+        multiple_height=8,
+        diffuse_height=8,
+        lights_max=2,
+        lobe_orients=2,
+        lobe_mu=2,
+    )
+    baked = env_bake.bake_terms(env.astype(np.float32), cfg)
+    (row,) = baked.lobe
+    assert row.plain.height == 128 and row.plain.near == (256, pytest.approx(np.radians(10.0)))
+    baked.write(tmp_path)
+    again = env_bake.EnvBake.load(tmp_path).lobe[0]
+    assert again.plain.near == row.plain.near and again.grazing.near == row.grazing.near
+    np.testing.assert_array_equal(again.plain.values, row.plain.values)

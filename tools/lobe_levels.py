@@ -8,9 +8,10 @@
 --residual H:J:M,...  the residual of the HDRI's default light extraction, its single scatter
     (F = 1) on the 32 px probe read from lobe levels of height H, J orientations and M theta_o
     nodes (lobe_levels.bake, summed at --source rows, default probe_reference.residual_height)
-    against its exact single scatter (tools/row_capacity.residual_case), beside rung 5's
-    fitted lookups of it (the shipped residual table) and the lobe average at each pixel's own
-    lobe (lobe_levels.direct: 0 but for E's table, the check of the tool).
+    against its exact single scatter (tools/row_capacity.residual_case; --near H:degrees: sums
+    at height H within that many degrees of each texel's latitude, lobe_levels.bake's near),
+    beside rung 5's fitted lookups of it (the shipped residual table) and the lobe average at
+    each pixel's own lobe (lobe_levels.direct: 0 but for E's table, the check of the tool).
 --whole H:J:M  the whole material (docs/accuracy.md's four materials) against
     probe_reference.render_exact: rung 5 (the node group evaluated in numpy,
     tools/term_errors.term_images), and rung 6 in numpy: rung 5's multiple and diffuse terms,
@@ -60,6 +61,8 @@ def parse_configs(text):
 
 #: --source: the height the lobe levels' sums run at (0: probe_reference.residual_height).
 SOURCE = {"height": 0}
+#: --near H:degrees: sums at height H within that many degrees of each texel's latitude.
+NEAR = {"near": None}
 #: --group-rows: the rows rung 6's bake gets (default: the case's roughness alone).
 GROUP_ROWS = {"rows": ()}
 
@@ -72,14 +75,23 @@ def baked(case, rough, config, cache):
         alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
         source = max(SOURCE["height"] or pr.residual_height(alpha), height)
         t0 = time.time()
-        levels = ll.bake(case.residual, rough, height, orients, ll.mu_nodes(count), source)
+        levels = ll.bake(
+            case.residual, rough, height, orients, ll.mu_nodes(count), source, None, NEAR["near"]
+        )
         cache[key] = (levels, time.time() - t0)
     return cache[key]
 
 
 def label(config, levels, seconds):
     h, j, m = config
-    return f"H {h}, J {j}, M {m} ({levels.nbytes_half / 1e6:.1f} MB half, bake {seconds:.0f} s)"
+    near = (
+        ""
+        if levels.near is None
+        else f", near {levels.near[0]} within {np.degrees(levels.near[1]):g} deg"
+    )
+    return (
+        f"H {h}, J {j}, M {m}{near} ({levels.nbytes_half / 1e6:.1f} MB half, bake {seconds:.0f} s)"
+    )
 
 
 def residual_section(name, rough, case, configs, cache):
@@ -157,6 +169,7 @@ def whole_section(name, rough, case, config, modes, mats, source_height, group=F
             ll.mu_nodes(count),
             max(source_height, height),
             (None, lookup_mix.grazing_excess),
+            NEAR["near"],
         )
         seconds[mode] = time.time() - t0
         reads[mode] = (gates, ll.sample(plain, normals, view), ll.sample(grazing, normals, view))
@@ -223,8 +236,12 @@ def main():
     ap.add_argument("--group", action="store_true", help="--whole: rung 6 as shipped too")
     ap.add_argument("--group-rows", default="", help="--group: bake these rows, e.g. 0.3,0.5")
     ap.add_argument("--source", type=int, default=0, help="the sums' height (0: the reference's)")
+    ap.add_argument("--near", default="", help="H:degrees: sums at H near each texel's latitude")
     args = ap.parse_args()
     SOURCE["height"] = args.source
+    if args.near:
+        h, deg = args.near.split(":")
+        NEAR["near"] = (int(h), np.radians(float(deg)))
     GROUP_ROWS["rows"] = tuple(float(x) for x in args.group_rows.split(",") if x)
     modes = [m for m in args.modes.split(",") if m]
     if any(m not in MODES and not m.startswith("spread:") for m in modes):

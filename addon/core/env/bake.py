@@ -45,7 +45,8 @@ MAX_LIGHT_ROWS = 8
 SCHEDULE_SIZE = "area spread of a wider light, spread of a compact one"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
-GENERATOR_VERSION = 2
+#: 3: rung 6's rows of height 128 sum the texels near each texel's latitude at 512 (lobe_near).
+GENERATOR_VERSION = 3
 MANIFEST = "manifest.json"
 LAYOUT = "equirect"
 MAPPING = (
@@ -229,6 +230,8 @@ class EnvBake:
             params = {"row": i, "rough": row.rough, "gates": [float(x) for x in row.gates]}
             params["mu"] = [float(x) for x in row.plain.mu]
             params["source_height"] = row.plain.source_height
+            if row.plain.near is not None:
+                params["near"] = [int(row.plain.near[0]), float(row.plain.near[1])]
             for which in ("plain", "grazing"):
                 tiles = getattr(row, which).values  # (M, J, H, 2H, 3) -> (M H, J 2H, 3)
                 m, j, h, w, _ = tiles.shape
@@ -354,7 +357,9 @@ def _load_lobe_rows(man, imgs):
             h = flat.shape[0] // m
             j = flat.shape[1] // (2 * h)
             tiles = flat.reshape(m, h, j, 2 * h, 3).transpose(0, 2, 1, 3, 4)
-            sets.append(LobeLevels(np.ascontiguousarray(tiles), e["rough"], mu, e["source_height"]))
+            near = tuple(e["near"]) if e.get("near") else None
+            values = np.ascontiguousarray(tiles)
+            sets.append(LobeLevels(values, e["rough"], mu, e["source_height"], near))
         rows.append(LobeRow(float(e["rough"]), np.asarray(e["gates"], np.float64), *sets))
     return rows or None
 
@@ -370,6 +375,26 @@ def lobe_height(rough):
     (tools/lobe_levels.py --residual on forest: rough 0.2's residual 2.04 / 1.84% relL2 / MRE
     at 64, 0.65 / 0.67% at 128; rough 0.5's 0.38 / 0.51% at 32, 0.27 / 0.38% at 64)."""
     return 128 if rough < 0.35 else 64
+
+
+#: Rung 6's rows of height 128 sum the source rows within LOBE_NEAR_BAND_DEG of each texel's
+#: latitude at LOBE_NEAR_HEIGHT (the working image's own height where it is lower), the rest at
+#: 128 (lobe_levels.bake's near). On the residual at rough 0.2 (tools/lobe_levels.py --residual
+#: 128:16:8 --source 128 --near 512:10) relL2 / MRE %: night 4.00 / 0.55 -> 1.05 / 0.34, forest
+#: 0.65 / 0.67 -> 0.45 / 0.44, for a bake of 47 s against 45 s (sums at 256 everywhere: 1.63 /
+#: 0.38 and 0.49 / 0.47). Rows of height 64 gain nothing from it (rough 0.5, --near 256:20:
+#: courtyard 0.65 / 0.83 -> 0.64 / 0.81, forest 0.27 / 0.38 -> 0.28 / 0.38).
+LOBE_NEAR_HEIGHT = 512
+LOBE_NEAR_BAND_DEG = 10.0
+
+
+def lobe_near(height, image_height):
+    """near (lobe_levels.bake) of a rung-6 row of `height` over a working image of image_height
+    rows: (near height, band radians), or None (rows of 64, or an image no finer than 128)."""
+    near = min(LOBE_NEAR_HEIGHT, int(image_height))
+    if height < 128 or near <= height:
+        return None
+    return (near, float(np.radians(LOBE_NEAR_BAND_DEG)))
 
 
 def lobe_gates(rough, level_rough, from_level):
@@ -394,9 +419,7 @@ def lobe_source(residual, excess, gates):
 def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
     """Rung 6's LobeRow per config.lobe_rough (lobe_levels.bake_sets): the residual of the
     extraction plus the lights kept in the levels at that roughness (lobe_gates, lobe_source);
-    summed at the rows' height (source_height = height: on forest's residual at rough 0.2 0.65
-    / 0.67% against 0.49 / 0.47% with sums at 256 rows, for a quarter of the bake;
-    tools/lobe_levels.py --residual)."""
+    summed at the rows' height, and near each texel's latitude at a finer one (lobe_near)."""
     from .. import lookup_mix
     from . import lobe_levels
 
@@ -409,7 +432,8 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
             )
         gates = lobe_gates(rough, level_rough, from_level)
         src = lobe_source(ext.residual, ext.excess, gates)
-        height = min(lobe_height(rough), int(np.asarray(image).shape[0]))  # small worlds
+        image_height = int(np.asarray(image).shape[0])
+        height = min(lobe_height(rough), image_height)  # small worlds
         if progress:
             progress(f"lobe levels at rough {rough:g}: {height} x {2 * height}")
         plain, grazing = lobe_levels.bake_sets(
@@ -420,6 +444,7 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
             lobe_levels.mu_nodes(config.lobe_mu),
             height,
             (None, lookup_mix.grazing_excess),
+            lobe_near(height, image_height),
         )
         rows.append(LobeRow(rough, gates, plain, grazing))
     return rows

@@ -17,7 +17,10 @@ direction is T and whose plane of incidence leaves T towards u (e_up, e_east: ea
 Bake: a turn about +Z maps the texels of a row onto each other and keeps e_up and e_east, so
 for each output row, orientation and mu node one kernel over the source grid (centred on the
 row's first texel) gives the whole row by circular cross-correlation in azimuth (an FFT per
-source row): H x J x M kernels, not H x 2H x J x M.
+source row): H x J x M kernels, not H x 2H x J x M. Orientation J - j's kernel is j's mirrored
+in the row's meridian plane, so J / 2 + 1 of the J are evaluated. Near: with near =
+(near_height, band) the source rows within band of the output row's latitude are summed at
+near_height instead (their sub-rows), where the lobe's peak needs texels finer than the row's.
 
 Read (`sample`): a point with mirror direction R, normal n and mu_o = n.v reads psi of the
 direction from R towards n in R's own frame, and blends the 4 x 2 x 2 neighbours (bilinear in
@@ -31,6 +34,7 @@ Fresnel (bake's fresnel) give the Fresnel split of rungs 4-5 instead.
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -129,12 +133,15 @@ def f_cos_sets(n, v, mu, dirs, alpha, fresnels=(None,)):
 @dataclasses.dataclass
 class LobeLevels:
     """values (M, J, H, 2 H, 3) float32: the lobe averages A; rough the material roughness
-    (alpha = rough^2); mu (M,) the mu nodes; source_height the height L was summed at."""
+    (alpha = rough^2); mu (M,) the mu nodes; source_height the height L was summed at;
+    near (near_height, band radians) or None: the source rows within band of the texel's latitude
+    were summed at near_height instead (Near)."""
 
     values: np.ndarray
     rough: float
     mu: np.ndarray
     source_height: int
+    near: tuple | None = None
 
     @property
     def orients(self):
@@ -164,20 +171,54 @@ def source_grid(env, source_height):
     return (
         small.astype(np.float64),
         equirect.directions(h, w),
+        equirect.row_latitudes(h),
         equirect.row_solid_angles(h, w),
     )
 
 
-def bake(env, rough, height=128, orients=16, mu=None, source_height=256, fresnel=None):
+def _tier_rows(lat, source_height, near):
+    """The source rows each height sums for a texel at latitude lat: [(height, row mask)], the
+    rows of source_height outside near's band and, with near = (near_height, band), the
+    near_height rows inside it (each source row's sub-rows: the two sets tile the sphere)."""
+    far_lat = equirect.row_latitudes(source_height)
+    if near is None:
+        return [(int(source_height), np.ones(len(far_lat), bool))]
+    near_height, band = int(near[0]), float(near[1])
+    inside = np.abs(far_lat - lat) < band
+    return [
+        (int(source_height), ~inside),
+        (near_height, np.repeat(inside, near_height // len(far_lat))),
+    ]
+
+
+def _check_near(near, source_height, env_height):
+    if near is None:
+        return None
+    near_height, band = int(near[0]), float(near[1])
+    if near_height % int(source_height) or near_height <= source_height or env_height % near_height:
+        raise ValueError(
+            f"near height {near_height} must be a multiple of source_height {source_height} "
+            f"above it that divides the environment's height {env_height}"
+        )
+    if not band >= 0.0:
+        raise ValueError(f"near band must be >= 0 radians, got {band}")
+    return (near_height, band)
+
+
+def bake(env, rough, height=128, orients=16, mu=None, source_height=256, fresnel=None, near=None):
     """Lobe levels of env (H0, W0, 3 linear radiance, finite, >= 0) at roughness `rough`:
     LobeLevels of `height` (power of two dividing source_height), `orients` orientation nodes and
     the mu nodes `mu` (default mu_nodes(8)); the sums run over env area-downsampled to
-    source_height (probe_reference.residual_height(alpha) is the reference's own). fresnel:
-    F(c) weighting the lobe (f_cos; lookup_mix.grazing_excess gives the grazing lobe's levels)."""
-    return bake_sets(env, rough, height, orients, mu, source_height, (fresnel,))[0]
+    source_height (probe_reference.residual_height(alpha) is the reference's own), and with
+    near = (near_height, band) over env at near_height within band radians of each texel's
+    latitude. fresnel: F(c) weighting the lobe (f_cos; lookup_mix.grazing_excess gives the
+    grazing lobe's levels)."""
+    return bake_sets(env, rough, height, orients, mu, source_height, (fresnel,), near)[0]
 
 
-def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fresnels=(None,)):
+def bake_sets(
+    env, rough, height=128, orients=16, mu=None, source_height=256, fresnels=(None,), near=None
+):
     """bake for each F(c) of `fresnels` (None: F = 1) in one pass over the kernels: a list of
     LobeLevels (the plain and the grazing lobe's levels cost about one bake)."""
     height, orients = int(height), int(orients)
@@ -188,25 +229,32 @@ def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fr
         raise ValueError("lobe levels need a non-negative environment (env/hdri.prepare)")
     mu = mu_nodes(8) if mu is None else np.asarray(mu, np.float64)
     alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
-    rad, dirs, omega = source_grid(env, source_height)
-    hs, ws = rad.shape[:2]
+    near = _check_near(near, source_height, env.shape[0])
     width = 2 * height
-    if ws % width:
-        raise ValueError(f"lobe level width {width} must divide the source width {ws}")
-    step = ws // width
-    spectrum = np.fft.rfft(rad, axis=1)  # (hs, F, 3)
-    flat_dirs = dirs.reshape(-1, 3)
+    grids = {}
+    for h in (source_height,) + (() if near is None else (near[0],)):
+        rad, dirs, _, omega = source_grid(env, h)
+        ws = rad.shape[1]
+        if ws % width:
+            raise ValueError(f"lobe level width {width} must divide the source width {ws}")
+        step = ws // width
+        grids[int(h)] = SimpleNamespace(
+            spectrum=np.fft.rfft(rad, axis=1),  # (hs, F, 3)
+            dirs=dirs.astype(np.float32),
+            weights=omega.astype(np.float32),
+            ws=ws,
+            step=step,
+            # psi -> -psi is the mirror in the meridian plane of the row's first texel, which
+            # maps the source columns m -> (step - 1 - m) mod ws onto each other: orientation
+            # J - j's kernel is j's with its columns so flipped, conj(K) e^(-2 pi i f s / ws).
+            turn=np.exp(2j * np.pi * np.arange(ws // 2 + 1) * (step - 1) / ws),
+        )
     lat = equirect.row_latitudes(height)
     az0 = equirect.column_azimuths(width)[0]
     outs = [np.empty((len(mu), orients, height, width, 3), np.float32) for _ in fresnels]
-    # psi -> -psi is the mirror in the meridian plane of the row's first texel, which maps the
-    # source columns m -> (step - 1 - m) mod ws onto each other: orientation J - j's kernel is
-    # j's with its columns so flipped, in Fourier conj(K) e^(-2 pi i f (step - 1) / ws).
     evaluated = orients // 2 + 1
-    mirrored = np.arange(1, orients - evaluated + 1)  # j whose J - j is not evaluated
-    turn = np.exp(2j * np.pi * np.arange(ws // 2 + 1) * (step - 1) / ws)
+    mirrored = np.arange(1, orients - evaluated + 1)[::-1]  # j whose J - j is not evaluated
     psi = 2.0 * np.pi * np.arange(evaluated) / orients
-    weights = np.repeat(omega, ws).astype(np.float32)[None, :]
     for i in range(height):
         t = np.array([np.cos(lat[i]) * np.cos(az0), np.cos(lat[i]) * np.sin(az0), np.sin(lat[i])])
         east, up = east_up(t)
@@ -214,35 +262,52 @@ def bake_sets(env, rough, height=128, orients=16, mu=None, source_height=256, fr
         uu = np.repeat(u, len(mu), axis=0)
         mm = np.tile(mu, evaluated)
         n, v = frame_at(np.broadcast_to(t, uu.shape), uu, mm)
-        kernels = f_cos_sets(n, v, mm, flat_dirs, alpha, fresnels)
-        for out, k in zip(outs, kernels, strict=True):
-            k = (k * weights).reshape(-1, hs, ws)
-            albedo = k.sum(axis=(1, 2), dtype=np.float64).reshape(evaluated, len(mu))
-            k_hat = np.conj(np.fft.rfft(k, axis=2)).reshape(evaluated, len(mu), hs, -1)
-            k_hat = np.concatenate([k_hat, np.conj(k_hat[mirrored[::-1]]) * turn], axis=0)
-            albedo = np.concatenate([albedo, albedo[mirrored[::-1]]], axis=0)
-            # row value at azimuth shift c: sum_rows sum_m k[m] L[m + c] (cross-correlation)
-            prod = np.einsum("jmrf,rfc->jmfc", k_hat, spectrum, optimize=True)
-            row = np.fft.irfft(prod, n=ws, axis=2)[:, :, ::step]  # (J, M, width, 3)
-            row /= np.maximum(albedo, 1e-300)[:, :, None, None]
+        sums = [np.zeros((orients, len(mu), width, 3)) for _ in fresnels]
+        albedos = [np.zeros((orients, len(mu))) for _ in fresnels]
+        for h, rows in _tier_rows(lat[i], source_height, near):
+            if not rows.any():
+                continue
+            g = grids[h]
+            dirs = g.dirs[rows].reshape(-1, 3)
+            kernels = f_cos_sets(n, v, mm, dirs, alpha, fresnels)
+            for total, albedo, k in zip(sums, albedos, kernels, strict=True):
+                k = (k * np.repeat(g.weights[rows], g.ws)[None, :]).reshape(-1, rows.sum(), g.ws)
+                a_half = k.sum(axis=(1, 2), dtype=np.float64).reshape(evaluated, len(mu))
+                albedo += np.concatenate([a_half, a_half[mirrored]], axis=0)
+                k_hat = np.conj(np.fft.rfft(k, axis=2)).reshape(evaluated, len(mu), k.shape[1], -1)
+                k_hat = np.concatenate([k_hat, np.conj(k_hat[mirrored]) * g.turn], axis=0)
+                # row value at azimuth shift c: sum_rows sum_m k[m] L[m + c] (cross-correlation)
+                prod = np.einsum("jmrf,rfc->jmfc", k_hat, g.spectrum[rows], optimize=True)
+                total += np.fft.irfft(prod, n=g.ws, axis=2)[:, :, :: g.step]  # (J, M, width, 3)
+        for out, total, albedo in zip(outs, sums, albedos, strict=True):
+            row = total / np.maximum(albedo, 1e-300)[:, :, None, None]
             out[:, :, i] = row.transpose(1, 0, 2, 3)
-    return [LobeLevels(out, float(rough), mu, int(source_height)) for out in outs]
+    return [LobeLevels(out, float(rough), mu, int(source_height), near) for out in outs]
 
 
-def direct(env, rough, refl, u, mu, source_height=256, fresnel=None):
+def direct(env, rough, refl, u, mu, source_height=256, fresnel=None, near=None):
     """The lobe average at arbitrary (refl, u, mu_o) (N,) by the direct sum over the source
-    grid: bake's definition, for tests and for a point's own lobe."""
+    grid (and near's rows within its band of refl's latitude): bake's definition, for tests and
+    for a point's own lobe."""
     alpha = max(float(ggx.alpha_from_rough(rough)), ggx.ALPHA_EVAL_MIN)
-    rad, dirs, omega = source_grid(env, source_height)
-    flat_dirs = dirs.reshape(-1, 3)
-    w = np.repeat(omega, rad.shape[1])
-    flat = rad.reshape(-1, 3)
+    env = np.asarray(env)
+    near = _check_near(near, source_height, env.shape[0])
+    refl = np.asarray(refl, np.float64)
+    lat = np.arcsin(np.clip(refl[:, 2], -1.0, 1.0))
     out = np.empty((len(refl), 3))
     for s in range(0, len(refl), 16):
         sl = slice(s, min(s + 16, len(refl)))
         n, v = frame_at(refl[sl], u[sl], mu[sl])
-        k = f_cos(n, v, mu[sl], flat_dirs, alpha, fresnel) * w
-        out[sl] = (k @ flat) / np.maximum(k.sum(-1), 1e-300)[:, None]
+        num, den = 0.0, 0.0
+        heights = (source_height,) + (() if near is None else (near[0],))
+        for tier, h in enumerate(heights):
+            rad, dirs, _, omega = source_grid(env, h)
+            mask = np.stack([_tier_rows(x, source_height, near)[tier][1] for x in lat[sl]])
+            w = (mask * omega[None, :]).repeat(rad.shape[1], axis=1)  # (E, h * 2 h)
+            k = f_cos(n, v, mu[sl], dirs.reshape(-1, 3), alpha, fresnel) * w
+            num = num + k @ rad.reshape(-1, 3)
+            den = den + k.sum(-1)
+        out[sl] = num / np.maximum(den, 1e-300)[:, None]
     return out
 
 
