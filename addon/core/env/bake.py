@@ -379,11 +379,13 @@ def lobe_height(rough):
 
 #: Rung 6's rows of height 128 sum the source rows within LOBE_NEAR_BAND_DEG of each texel's
 #: latitude at LOBE_NEAR_HEIGHT (the working image's own height where it is lower), the rest at
-#: 128 (lobe_levels.bake's near). On the residual at rough 0.2 (tools/lobe_levels.py --residual
-#: 128:16:8 --source 128 --near 512:10) relL2 / MRE %: night 4.00 / 0.55 -> 1.05 / 0.34, forest
-#: 0.65 / 0.67 -> 0.45 / 0.44, for a bake of 47 s against 45 s (sums at 256 everywhere: 1.63 /
-#: 0.38 and 0.49 / 0.47). Rows of height 64 gain nothing from it (rough 0.5, --near 256:20:
-#: courtyard 0.65 / 0.83 -> 0.64 / 0.81, forest 0.27 / 0.38 -> 0.28 / 0.38).
+#: 128 (lobe_levels.bake's near). On the residual (tools/lobe_levels.py --residual 128:16:8
+#: --source 128 [--near 512:10]) relL2 / MRE %, at rough 0.2: night 4.00 / 0.55 -> 1.05 /
+#: 0.34, forest 0.65 / 0.67 -> 0.45 / 0.44, courtyard -> 0.59 / 0.55 (sums at 256 everywhere:
+#: night 1.63 / 0.38, forest 0.49 / 0.47, at 4 times the cost); at rough 0.3: night 0.81 / 0.43
+#: -> 0.51 / 0.36, forest, courtyard and studio within 0.03. The bake of a row takes about 2.3
+#: times as long (22 -> 51 s). Rows of height 64 gain nothing from it (rough 0.5, --source 64
+#: --near 256:20: courtyard 0.65 / 0.83 -> 0.64 / 0.81, forest 0.27 / 0.38 -> 0.28 / 0.38).
 LOBE_NEAR_HEIGHT = 512
 LOBE_NEAR_BAND_DEG = 10.0
 
