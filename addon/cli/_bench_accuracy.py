@@ -154,13 +154,19 @@ def env_of(path):
 def group_tiles(path, mats, roughs, size, progress, lookup=None):
     """Eevee node-group tiles (n_mats, n_rough, size, size, 4), one render.
 
-    lookup: None (the node group's default) or a name of node_groups.imageworks_ibl.LOOKUPS.
+    lookup: None (the node group's default) or a name of node_groups.imageworks_ibl.LOOKUPS;
+    "lobe" (rung 6) bakes one lobe row per roughness in `roughs` (all at least
+    env/bake.LOBE_MIN_ROUGH, at most scene_needs.LOBE_MAX_ROWS of them), as the world's Quality
+    "Lobe Levels" bakes the rows its materials use.
     """
     from ..blender import probe as bl_probe
     from ..blender import scene as bl_scene
     from . import gallery
 
-    bake = bl_probe.bake_from_hdri(path, lights=None if lookup is None else lookup == "lights")
+    lobe_rough = tuple(roughs) if lookup == "lobe" else ()
+    bake = bl_probe.bake_from_hdri(
+        path, lights=None if lookup is None else lookup == "lights", lobe_rough=lobe_rough
+    )
     bl_scene.reset()
     params = [
         [
@@ -257,6 +263,11 @@ RUNGS = (
     ("fitted", "fitted", "rung 4 (fitted lookups)"),
     ("lights", "lights", "rung 5 (lights + fitted lookups)"),
 )
+
+
+#: Rung 6 (lookup "lobe", rows only at rough >= env/bake.LOBE_MIN_ROUGH): not on the pages'
+#: grid, which holds rough 0.05; tools/lobe_accuracy.py measures it on its own.
+LOBE_RUNG = ("lobe", "lobe", "rung 6 (lobe levels)")
 
 
 def default_field():

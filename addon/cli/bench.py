@@ -2,6 +2,10 @@
 
 bench luts   bake time of every table and its maximum error against an independent
              high-sample estimate (NDF-space quadrature, reference.py)
+bench lobe   rung 6's bake (lobe levels): CPU seconds and size per roughness row, the near
+             sums' cost, the FFT bake against the direct sum (_bench_lobe.py)
+
+The other targets' modules (TARGETS) say what they print.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ TARGETS = {
     "needs": "._bench_needs",
     "world-render": "._bench_world_render",
     "accuracy": "._bench_accuracy",
+    "lobe": "._bench_lobe",
 }
 
 
