@@ -230,6 +230,58 @@ def test_a_bake_with_lobe_rows_stores_and_loads_them(tmp_path):
     assert row.plain.near is None  # rows of 64 sum at 64 (env/bake.lobe_near)
 
 
+def test_lobe_gates_keep_wide_lights_in_the_levels():
+    """lobe_gates: rung 5's schedule (c - m_j + 1 clamped), and with the lights' spreads, gate 0
+    for a light at least LOBE_SPREAD_DEG wide."""
+    from addon.core.env import bake as env_bake
+
+    level_rough = [0.0, 0.25, 0.5, 0.75, 1.0]
+    from_level = [1.0, 2.0, 3.0]
+    np.testing.assert_allclose(env_bake.lobe_gates(0.5, level_rough, from_level), [1, 1, 0])
+    np.testing.assert_allclose(env_bake.lobe_gates(0.375, level_rough, from_level), [1, 0.5, 0])
+    wide = np.radians(env_bake.LOBE_SPREAD_DEG)
+    spreads = [1.01 * wide, 0.99 * wide, 3 * wide]
+    gates = env_bake.lobe_gates(0.5, level_rough, from_level, spreads)
+    np.testing.assert_allclose(gates, [0, 1, 0])
+
+
+def test_a_wide_light_rung_5_shades_stays_in_rung_6s_levels(monkeypatch):
+    """A light about 8 degrees wide (split into sub-lights as wide) that rung 5's schedule takes
+    out of the levels at rough 0.5 (from level 2): rung 6's row keeps it in its levels (gates
+    0), and the row's levels hold its energy; with the spread rule off they do not."""
+    from addon.core import light_shading
+    from addon.core.env import bake as env_bake
+
+    d = equirect.directions(64, 128)
+    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env[20:22, 40:42] = 400.0  # a small bright light: shaded
+    env[26:38, 74:94] = 60.0  # a wide one
+    env = env.astype(np.float32)
+    small = dict(
+        specular_levels=5,
+        specular_heights=(32, 16, 8, 8),
+        multiple_height=8,
+        diffuse_height=8,
+        lights_max=2,
+        lobe_orients=4,
+        lobe_mu=3,
+    )
+    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **small)
+    baked = env_bake.bake_terms(env, cfg)
+    arr = light_shading.as_array(baked.lights)[: len(baked.lobe[0].gates)]
+    wide = arr[:, 3] >= np.radians(env_bake.LOBE_SPREAD_DEG)
+    assert wide.any() and not wide.all()
+    rung5 = env_bake.lobe_gates(0.5, baked.specular_rough, arr[:, light_shading.FROM_LEVEL])
+    assert np.all(rung5[wide] == 1.0)  # rung 5's schedule shades them at this roughness
+    np.testing.assert_array_equal(baked.lobe[0].gates[wide], 0.0)
+    np.testing.assert_array_equal(baked.lobe[0].gates[~wide], 1.0)
+    monkeypatch.setattr(env_bake, "LOBE_SPREAD_DEG", np.inf)
+    without = env_bake.bake_terms(env, cfg).lobe[0]
+    np.testing.assert_array_equal(without.gates, 1.0)
+    kept = float(np.mean(baked.lobe[0].plain.values[..., 0]))
+    assert kept > 1.05 * float(np.mean(without.plain.values[..., 0]))
+
+
 def test_rows_of_128_sum_near_texels_finer_and_keep_it_through_write_and_load(tmp_path):
     from addon.core.env import bake as env_bake
 

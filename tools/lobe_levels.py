@@ -17,9 +17,11 @@
     tools/term_errors.term_images), and rung 6 in numpy: rung 5's multiple and diffuse terms,
     r E A_1 + (E_F - r E) A_G of lobe levels of height H, J, M (exact E and E_F) plus the lights
     shaded by their model, for each --modes choice of which lights go into the levels
-    (schedule: those rung 5's schedule keeps in its levels at that roughness, as the bake does;
-    full: all; ungated: none; spread:k: the schedule, and in the levels every light whose
-    angular spread is at least k texels of height H, pi k / H). Prints each light's spread,
+    (schedule: the bake's rule, env/bake.lobe_gates: those rung 5's schedule keeps in its
+    levels at that roughness and those at least env/bake.LOBE_SPREAD_DEG wide;
+    rung5: rung 5's schedule alone, the bake's rule before generator version 4; full: all;
+    ungated: none; spread:k: rung 5's schedule, and in the levels every light whose angular
+    spread is at least k texels of height H, pi k / H). Prints each light's spread,
     solid angle, power, aspect and gate per mode. --group adds rung 6 as shipped: the bake with
     EnvConfig(lobe_rough=(rough,)) (env/bake.bake_lobe_rows: schedule, sums at the row's
     height, env/bake.lobe_height) and the node group built with lookup "lobe", evaluated in
@@ -118,26 +120,30 @@ def residual_section(name, rough, case, configs, cache):
 
 #: --modes: which lights go into the lobe levels (the others are shaded by their model).
 MODES = {
-    "schedule": "rung 5's schedule: the lights it keeps in the levels at this roughness",
+    "schedule": "the bake's rule: rung 5's schedule, and the lights 6 degrees wide in the levels",
+    "rung5": "rung 5's schedule alone: the lights it keeps in the levels at this roughness",
     "full": "every light (the whole HDRI in the levels, none shaded)",
     "ungated": "none (the residual in the levels, every light shaded)",
-    "spread:k": "the schedule, plus every light whose spread is at least k texels (pi k / H)",
+    "spread:k": "rung 5's schedule, plus every light whose spread is at least k texels (pi k / H)",
 }
 
 
 def mode_gates(mode, bake, rough, height=128):
     """Per row of the bake's lights array, 1 = shaded by the light's model, 0 = in the levels:
-    the bake's own rule (env/bake.lobe_gates) for "schedule"; "spread:k": the schedule, and in
-    the levels every light whose spread is at least k texels of the levels (pi / height)."""
+    the bake's own rule (env/bake.lobe_gates with the lights' spreads) for "schedule"; rung 5's
+    schedule alone for "rung5"; "spread:k": rung 5's schedule, and in the levels every light
+    whose spread is at least k texels of the levels (pi / height)."""
     count = len(bake.lights)
+    arr = light_shading.as_array(bake.lights)
     if mode.startswith("spread:"):
         k = float(mode.split(":")[1])
-        gates = mode_gates("schedule", bake, rough)
-        spread = light_shading.as_array(bake.lights)[:, 3]
-        return np.where(spread >= k * np.pi / height, 0.0, gates)
-    if mode == "schedule":
-        from_level = light_shading.as_array(bake.lights)[:, light_shading.FROM_LEVEL]
-        return env_bake.lobe_gates(rough, bake.specular_rough, from_level)
+        gates = mode_gates("rung5", bake, rough)
+        return np.where(arr[:, 3] >= k * np.pi / height, 0.0, gates)
+    if mode in ("schedule", "rung5"):
+        from_level = arr[:, light_shading.FROM_LEVEL]
+        if mode == "rung5":
+            return env_bake.lobe_gates(rough, bake.specular_rough, from_level)
+        return env_bake.lobe_gates(rough, bake.specular_rough, from_level, arr[:, 3])
     return np.zeros(count) if mode == "full" else np.ones(count)
 
 

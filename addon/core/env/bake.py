@@ -46,7 +46,8 @@ SCHEDULE_SIZE = "area spread of a wider light, spread of a compact one"
 GENERATOR = "addon.core.env.bake"
 #: 2: bright texels as exact point lights (bright.py); M at rough > 1/4 from a 2x source.
 #: 3: rung 6's rows of height 128 sum the texels near each texel's latitude at 512 (lobe_near).
-GENERATOR_VERSION = 3
+#: 4: rung 6's rows keep lights at least LOBE_SPREAD_DEG wide in their levels.
+GENERATOR_VERSION = 4
 MANIFEST = "manifest.json"
 LAYOUT = "equirect"
 MAPPING = (
@@ -399,12 +400,28 @@ def lobe_near(height, image_height):
     return (near, float(np.radians(LOBE_NEAR_BAND_DEG)))
 
 
-def lobe_gates(rough, level_rough, from_level):
+#: Rung 6 keeps in its levels every light at least LOBE_SPREAD_DEG wide (its spread), whatever
+#: rung 5's schedule does with it: the levels hold such a light's own shape, its model (a
+#: uniform ellipse of its moments) does not. Measured in numpy on the eight bundled HDRIs
+#: (tools/lobe_levels.py --modes spread:k; docs/beyond_split_sum.md "A light rule of rung 6's
+#: own"): courtyard's lights of 6.95 and 9.49 degrees in the levels take its metals at rough 0.5
+#: from 1.42-1.48 to 0.91-0.93% relL2; lights of 3.9-5.5 degrees in the levels cost up to 0.04
+#: points at rough 0.8-1.0 (forest, studio) and studio's MRE at rough 0.2 1.23 -> 1.51%. No
+#: bundled light lies between 5.5 and 6.95 degrees, so the threshold within it is not measured.
+LOBE_SPREAD_DEG = 6.0
+
+
+def lobe_gates(rough, level_rough, from_level, spreads=None):
     """Per light, the gate rung 6's row at `rough` shades it with: clamp(c - m_j + 1, 0, 1), c
     the level coordinate of rough among the levels' roughness, m_j the light's first level
-    without it (light_from_levels); 0: the light stays in the row's levels, 1: shaded."""
+    without it (light_from_levels); 0: the light stays in the row's levels, 1: shaded. With the
+    lights' spreads (radians), a light at least LOBE_SPREAD_DEG wide stays in the levels."""
     c = float(np.interp(rough, level_rough, np.arange(len(level_rough))))
-    return np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
+    gates = np.clip(c - np.asarray(from_level, np.float64) + 1.0, 0.0, 1.0)
+    if spreads is None:
+        return gates
+    wide = np.asarray(spreads, np.float64) >= np.radians(LOBE_SPREAD_DEG)
+    return np.where(wide, 0.0, gates)
 
 
 def lobe_source(residual, excess, gates):
@@ -420,7 +437,8 @@ def lobe_source(residual, excess, gates):
 
 def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
     """Rung 6's LobeRow per config.lobe_rough (lobe_levels.bake_sets): the residual of the
-    extraction plus the lights kept in the levels at that roughness (lobe_gates, lobe_source);
+    extraction plus the lights kept in the levels at that roughness (lobe_gates with the
+    lights' spreads: rung 5's schedule and the wide lights, lobe_source);
     summed at the rows' height, and near each texel's latitude at a finer one (lobe_near)."""
     from .. import lookup_mix
     from . import lobe_levels
@@ -432,10 +450,11 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
                 f"lobe levels (rung 6) need a roughness in [{LOBE_MIN_ROUGH}, 1], got {rough}: "
                 "below it use rung 5 (lookup 'lights')"
             )
-        gates = lobe_gates(rough, level_rough, from_level)
-        src = lobe_source(ext.residual, ext.excess, gates)
         image_height = int(np.asarray(image).shape[0])
         height = min(lobe_height(rough), image_height)  # small worlds
+        spreads = [light.spread for light in ext.lights]
+        gates = lobe_gates(rough, level_rough, from_level, spreads)
+        src = lobe_source(ext.residual, ext.excess, gates)
         if progress:
             progress(f"lobe levels at rough {rough:g}: {height} x {2 * height}")
         plain, grazing = lobe_levels.bake_sets(
