@@ -403,11 +403,12 @@ def lobe_near(height, image_height):
 #: Rung 6 keeps in its levels every light at least LOBE_SPREAD_DEG wide (its spread), whatever
 #: rung 5's schedule does with it: the levels hold such a light's own shape, its model (a
 #: uniform ellipse of its moments) does not. Measured in numpy on the eight bundled HDRIs
-#: (tools/lobe_levels.py --modes spread:k; docs/beyond_split_sum.md "A light rule of rung 6's
-#: own"): courtyard's lights of 6.95 and 9.49 degrees in the levels take its metals at rough 0.5
-#: from 1.42-1.48 to 0.91-0.93% relL2; lights of 3.9-5.5 degrees in the levels cost up to 0.04
-#: points at rough 0.8-1.0 (forest, studio) and studio's MRE at rough 0.2 1.23 -> 1.51%. No
-#: bundled light lies between 5.5 and 6.95 degrees, so the threshold within it is not measured.
+#: (tools/lobe_levels.py --modes rung5,spread:k; docs/beyond_split_sum.md "A light rule of rung
+#: 6's own"): courtyard's lights of 6.95 and 9.49 degrees in the levels take its metals at rough
+#: 0.5 from 1.42-1.48 to 0.90-0.93% relL2, no case worse by more than 0.02 points. Lights of
+#: 4.2-5.5 degrees cost up to 0.04 points at rough 0.5-1.0 (forest, studio); at rough 0.2 those
+#: of 2.8-4.2 degrees take forest's metals 0.68-0.70 -> 0.41-0.47% but studio's MRE 1.20-1.23 ->
+#: 1.46-1.60%. No bundled light lies between 5.5 and 6.95 degrees.
 LOBE_SPREAD_DEG = 6.0
 
 
