@@ -2,12 +2,14 @@
 dim sky), every rung of the node group in Eevee against the exact model.
 
     nice .venv/bin/python tools/sun_case.py            # prints a Markdown table
+    nice .venv/bin/python tools/sun_case.py --rungs lights,lobe --rough 0.2,0.5,1.0
 
 The environment (1024x512, written to build/sun_case.exr): a dim sky (zenith 0.03, horizon
 0.06, ground 0.01; radiance units) and a disc of angular radius 1 degree at elevation 35
 degrees, azimuth 30 degrees, of radiance 1e5 x the sky's mean. Materials gold and plastic
 (docs/accuracy.md), rough 0.05, 0.1, 0.2, 0.5, 1.0; probe 32 px; figures relL2 / MRE (%).
-Goal (issue 4): at most 5% for rough >= 0.2 and 10% below.
+Goal (issue 4): at most 5% for rough >= 0.2 and 10% below. --rungs picks the rungs by lookup
+(_bench_accuracy.RUNGS, and "lobe": rung 6, rows at each --rough, which must be >= 0.15).
 """
 
 from __future__ import annotations
@@ -43,25 +45,43 @@ def sun_env(h=512, elevation_deg=35.0, azimuth_deg=30.0):
     return env.astype(np.float32)
 
 
-def main():
+def main(argv=None):
+    import argparse
+
     from addon.cli import _bench_accuracy as acc
     from addon.cli import progress
     from addon.core import exr
 
+    every = acc.RUNGS + (acc.LOBE_RUNG,)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rungs", default=",".join(r[0] for r in acc.RUNGS))
+    ap.add_argument("--rough", default=",".join(f"{r:g}" for r in ROUGH))
+    args = ap.parse_args(argv)
+    names = [n.strip() for n in args.rungs.split(",") if n.strip()]
+    unknown = [n for n in names if n not in [r[0] for r in every]]
+    if unknown:
+        ap.error(f"unknown rungs {unknown}; of {[r[0] for r in every]}")
+    rungs = tuple(r for r in every if r[0] in names)
+    roughs = tuple(float(x) for x in args.rough.split(","))
     os.chdir(ROOT)
     os.makedirs("build", exist_ok=True)
     path = os.path.abspath(os.path.join("build", "sun_case.exr"))
     exr.write_exr(path, sun_env())
     rows, _, _ = acc.measure(
-        [path], ROUGH, mat_names=("gold", "plastic"), native=False, progress=progress
+        [path],
+        roughs,
+        mat_names=("gold", "plastic"),
+        native=False,
+        progress=progress,
+        rungs=rungs,
     )
-    heads = [h for _, _, h in acc.RUNGS] + ["split-sum floor"]
+    heads = [h for _, _, h in rungs] + ["split-sum floor"]
     print("| material | rough | " + " | ".join(heads) + " |")
     print("|---|---:|" + "---:|" * len(heads))
     for r in rows:
-        cells = [acc._pct(r[f]) for f, _, _ in acc.RUNGS] + [acc._pct(r["floor"])]
+        cells = [acc._pct(r[f]) for f, _, _ in rungs] + [acc._pct(r["floor"])]
         print(f"| {r['material']} | {r['rough']:.2f} | " + " | ".join(cells) + " |")
-    for f, _, h in acc.RUNGS:
+    for f, _, h in rungs:
         ok = [r for r in rows if max(r[f]) <= (0.05 if r["rough"] >= 0.2 else 0.10)]
         print(f"{h}: within the goal in {len(ok)} of {len(rows)} cases")
     return 0
