@@ -194,30 +194,40 @@ def test_bad_input_is_refused():
         ll.bake(bad, 0.4, height=8, source_height=32)
 
 
+#: The small bake the tests of rung 6's rows run (EnvConfig fields).
+SMALL_BAKE = dict(
+    specular_levels=5,
+    specular_heights=(32, 16, 8, 8),
+    multiple_height=8,
+    diffuse_height=8,
+    lights_max=2,
+    lobe_orients=4,
+    lobe_mu=3,
+)
+
+
+def _sky(height, width):
+    """A smooth sky, (height, width, 3) float64 radiance, brighter towards +X and +Z."""
+    d = equirect.directions(height, width)
+    return (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+
+
 def test_a_bake_with_lobe_rows_stores_and_loads_them(tmp_path):
     """EnvConfig.lobe_rough bakes rung 6's rows (the lights the schedule keeps at that roughness
     in the levels); EnvBake.write / load keep them exactly; roughness below LOBE_MIN_ROUGH and a
     bake without light extraction are refused."""
     from addon.core.env import bake as env_bake
 
-    d = equirect.directions(64, 128)
-    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env = _sky(64, 128)
     env[20:22, 40:42] = 400.0  # a small bright light
     env = env.astype(np.float32)
-    small = dict(
-        specular_levels=5,
-        specular_heights=(32, 16, 8, 8),
-        multiple_height=8,
-        diffuse_height=8,
-        lights_max=2,
-        lobe_orients=4,
-        lobe_mu=3,
-    )
     with pytest.raises(ValueError, match="rung 5"):
-        env_bake.bake_terms(env, env_bake.EnvConfig(lobe_rough=(0.1,), **small))
+        env_bake.bake_terms(env, env_bake.EnvConfig(lobe_rough=(0.1,), **SMALL_BAKE))
     with pytest.raises(ValueError, match="light extraction"):
-        env_bake.bake_terms(env, env_bake.EnvConfig(**dict(small, lights_max=0, lobe_rough=(0.5,))))
-    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **small)
+        env_bake.bake_terms(
+            env, env_bake.EnvConfig(**dict(SMALL_BAKE, lights_max=0, lobe_rough=(0.5,)))
+        )
+    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **SMALL_BAKE)
     baked = env_bake.bake_terms(env, cfg)
     (row,) = baked.lobe
     assert row.rough == 0.5 and row.plain.values.shape == (3, 4, 64, 128, 3)
@@ -252,21 +262,11 @@ def test_a_wide_light_rung_5_shades_stays_in_rung_6s_levels(monkeypatch):
     from addon.core import light_shading
     from addon.core.env import bake as env_bake
 
-    d = equirect.directions(64, 128)
-    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env = _sky(64, 128)
     env[20:22, 40:42] = 400.0  # a small bright light: shaded
     env[26:38, 74:94] = 60.0  # a wide one
     env = env.astype(np.float32)
-    small = dict(
-        specular_levels=5,
-        specular_heights=(32, 16, 8, 8),
-        multiple_height=8,
-        diffuse_height=8,
-        lights_max=2,
-        lobe_orients=4,
-        lobe_mu=3,
-    )
-    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **small)
+    cfg = env_bake.EnvConfig(lobe_rough=(0.5,), **SMALL_BAKE)
     baked = env_bake.bake_terms(env, cfg)
     arr = light_shading.as_array(baked.lights)[: len(baked.lobe[0].gates)]
     wide = arr[:, 3] >= np.radians(env_bake.LOBE_SPREAD_DEG)
@@ -289,8 +289,7 @@ def test_rows_of_128_sum_near_texels_finer_and_keep_it_through_write_and_load(tm
     assert env_bake.lobe_near(128, 128) is None
     assert env_bake.lobe_near(128, 256) == (256, pytest.approx(np.radians(10.0)))
     assert env_bake.lobe_near(128, 1024)[0] == env_bake.LOBE_NEAR_HEIGHT == 512
-    d = equirect.directions(256, 512)
-    env = (1.0 + 0.5 * d[..., :1] + 0.3 * d[..., 2:]) * np.ones(3)
+    env = _sky(256, 512)
     env[80:82, 160:163] = 900.0  # a small bright light
     cfg = env_bake.EnvConfig(
         lobe_rough=(0.2,),

@@ -445,15 +445,15 @@ def bake_lobe_rows(image, ext, from_level, level_rough, config, progress=None):
     from . import lobe_levels
 
     rows = []
+    image_height = int(np.asarray(image).shape[0])
+    spreads = [light.spread for light in ext.lights]
     for rough in sorted(float(r) for r in config.lobe_rough):
         if not LOBE_MIN_ROUGH <= rough <= 1.0:
             raise ValueError(
                 f"lobe levels (rung 6) need a roughness in [{LOBE_MIN_ROUGH}, 1], got {rough}: "
                 "below it use rung 5 (lookup 'lights')"
             )
-        image_height = int(np.asarray(image).shape[0])
         height = min(lobe_height(rough), image_height)  # small worlds
-        spreads = [light.spread for light in ext.lights]
         gates = lobe_gates(rough, level_rough, from_level, spreads)
         src = lobe_source(ext.residual, ext.excess, gates)
         if progress:
