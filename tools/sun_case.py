@@ -9,7 +9,8 @@ The environment (1024x512, written to build/sun_case.exr): a dim sky (zenith 0.0
 degrees, azimuth 30 degrees, of radiance 1e5 x the sky's mean. Materials gold and plastic
 (docs/accuracy.md), rough 0.05, 0.1, 0.2, 0.5, 1.0; probe 32 px; figures relL2 / MRE (%).
 Goal (issue 4): at most 5% for rough >= 0.2 and 10% below. --rungs picks the rungs by lookup
-(_bench_accuracy.RUNGS, and "lobe": rung 6, rows at each --rough, which must be >= 0.15).
+(_bench_accuracy.RUNGS, and "lobe": rung 6, rows at each --rough, which must be >= 0.15; it
+also prints each extracted light's spread and rung 6's gate for it at each roughness).
 """
 
 from __future__ import annotations
@@ -84,7 +85,30 @@ def main(argv=None):
     for f, _, h in rungs:
         ok = [r for r in rows if max(r[f]) <= (0.05 if r["rough"] >= 0.2 else 0.10)]
         print(f"{h}: within the goal in {len(ok)} of {len(rows)} cases")
+    if acc.LOBE_RUNG in rungs:
+        print_lobe_gates(path, roughs)
     return 0
+
+
+def print_lobe_gates(path, roughs):
+    """Each extracted light's spread and the gate rung 6's row at each roughness gives it
+    (env/bake.lobe_gates: 1 = shaded as a light, 0 = in the lobe levels)."""
+    from addon.core import light_shading
+    from addon.core.env import bake, hdri
+
+    cfg = bake.EnvConfig(lights_max=bake.DEFAULT_LIGHTS)
+    baked = bake.bake_terms(hdri.prepare(path, cfg.max_width)[0], cfg)
+    arr = light_shading.as_array(baked.lights)
+    lit = arr[np.any(arr[:, 4:7] > 0, axis=1)]
+    for j, light in enumerate(lit):
+        gates = [
+            bake.lobe_gates(
+                r, baked.specular_rough, light[None, light_shading.FROM_LEVEL], light[None, 3]
+            )[0]
+            for r in roughs
+        ]
+        cells = ", ".join(f"rough {r:g}: {g:.2f}" for r, g in zip(roughs, gates, strict=True))
+        print(f"light {j}: spread {np.degrees(light[3]):.2f} deg; rung 6 gates {cells}")
 
 
 if __name__ == "__main__":
